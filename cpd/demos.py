@@ -1,0 +1,444 @@
+"""Expert demonstrations: the in-memory record, sampling, and the HDF5 format.
+
+The HDF5 layout follows robomimic's spirit and lives in this module only::
+
+    /                       attrs: provenance..., format_version, object
+    /data/demo_{i}/         attrs: return, score (degrees), seed, length
+        obs                 (T_i, obs_dim) float32
+        actions             (T_i, act_dim) float32, the sampled (unclipped) expert action
+        action_mean         (T_i, act_dim) float32, the expert Gaussian's mean
+        action_log_std      (T_i, act_dim) float32, the expert Gaussian's log-std
+        rewards             (T_i,) float32
+        terminated          (T_i,) bool, derived from episode ends (see ``step_flags``)
+        truncated           (T_i,) bool, derived from episode ends (see ``step_flags``)
+    /episodes/              return (n,) float64, score (n,) float64, length (n,) int64,
+                            seed (n,) int64
+
+Episode ``i`` is reset with seed ``provenance["seed"] + i``.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import secrets
+import time
+from collections.abc import Callable, Iterator, Mapping
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import h5py
+import numpy as np
+import torch
+from stable_baselines3.common.distributions import (
+    DiagGaussianDistribution,
+    SquashedDiagGaussianDistribution,
+)
+from stable_baselines3.common.policies import ActorCriticPolicy
+
+logger = logging.getLogger(__name__)
+
+FORMAT_VERSION = 1
+"""Version of the HDF5 layout written by ``write_demos``; ``load_demos`` reads only this."""
+
+_STEP_NDIM = {
+    "obs": 2,
+    "actions": 2,
+    "action_mean": 2,
+    "action_log_std": 2,
+    "rewards": 1,
+    "terminated": 1,
+    "truncated": 1,
+}
+_STEP_DATASETS = tuple(_STEP_NDIM)
+_EPISODE_DATASETS = ("return", "score", "length", "seed")
+_RESERVED_ATTRS = ("format_version", "object")
+_GZIP_LEVEL = 4
+
+
+class DemoFormatError(ValueError):
+    """A file is not a readable demonstration file of this ``FORMAT_VERSION``."""
+
+
+@dataclass(frozen=True)
+class Demonstrations:
+    """All transitions of one expert's demonstration, flattened over episodes.
+
+    Arrays are indexed by transition; ``episode`` maps each transition to its
+    episode, whose return and task score live in ``episode_return`` and
+    ``episode_score`` (degrees).
+    """
+
+    object_name: str
+    obs: np.ndarray  # (n_transitions, obs_dim) float32
+    actions: np.ndarray  # (n_transitions, act_dim) float32, the sampled expert action
+    action_mean: np.ndarray  # (n_transitions, act_dim) float32, expert Gaussian mean
+    action_log_std: np.ndarray  # (n_transitions, act_dim) float32, expert Gaussian log-std
+    rewards: np.ndarray  # (n_transitions,) float32
+    episode: np.ndarray  # (n_transitions,) int64, episode index in [0, n_episodes)
+    episode_return: np.ndarray  # (n_episodes,) float64
+    episode_score: np.ndarray  # (n_episodes,) float64, final yaw in degrees
+
+    @property
+    def n_transitions(self) -> int:
+        return int(self.obs.shape[0])
+
+    @property
+    def n_episodes(self) -> int:
+        return int(self.episode_return.shape[0])
+
+    @property
+    def episode_length(self) -> np.ndarray:
+        """Transitions per episode, shape (n_episodes,) int64."""
+        return np.bincount(self.episode, minlength=self.n_episodes).astype(np.int64)
+
+    @property
+    def episode_end(self) -> np.ndarray:
+        """True at the last transition of each episode, shape (n_transitions,) bool."""
+        end = np.zeros(self.n_transitions, dtype=bool)
+        end[np.cumsum(self.episode_length) - 1] = True
+        return end
+
+    def step_flags(self, max_episode_steps: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Gymnasium's (terminated, truncated) per transition, derived from episode ends.
+
+        The record keeps no end reason, so it is inferred: an episode that reached
+        ``max_episode_steps`` (default: the longest episode here) was truncated by
+        the time limit, a shorter one terminated. Both arrays are (n_transitions,)
+        bool and False except at episode ends.
+        """
+        lengths = self.episode_length
+        horizon = int(lengths.max()) if max_episode_steps is None else max_episode_steps
+        end = self.episode_end
+        truncated_episode = lengths >= horizon
+        truncated = np.zeros(self.n_transitions, dtype=bool)
+        truncated[end] = truncated_episode
+        terminated = np.zeros(self.n_transitions, dtype=bool)
+        terminated[end] = ~truncated_episode
+        return terminated, truncated
+
+
+def sample_demos(
+    policy: ActorCriticPolicy,
+    make_env: Callable[[], gym.Env],
+    n_episodes: int,
+    seed: int,
+    *,
+    object_name: str,
+    log_every: int | None = None,
+) -> Demonstrations:
+    """Roll out ``policy`` with stochastic actions for ``n_episodes`` episodes.
+
+    Episode ``i`` is reset with seed ``seed + i``; Gaussian noise comes from a
+    torch generator seeded with ``seed``, so equal inputs give identical arrays
+    and the global torch RNG is untouched. ``actions`` stores the raw Gaussian
+    sample (what ``action_mean``/``action_log_std`` give a likelihood to); the env
+    executes it clipped to the action space, as SB3 does. The episode score is
+    ``info["score"]`` (degrees) at the last step. ``log_every`` episodes (default:
+    a tenth of them) a progress line is logged.
+    """
+    if n_episodes < 1:
+        raise ValueError(f"n_episodes must be at least 1, got {n_episodes}")
+    log_every = max(1, n_episodes // 10) if log_every is None else log_every
+    generator = torch.Generator(device="cpu").manual_seed(seed)
+    policy.set_training_mode(False)
+    steps: dict[str, list[np.ndarray]] = {
+        "obs": [],
+        "actions": [],
+        "action_mean": [],
+        "action_log_std": [],
+    }
+    rewards: list[float] = []
+    episode: list[int] = []
+    episode_return = np.zeros(n_episodes, dtype=np.float64)
+    episode_score = np.zeros(n_episodes, dtype=np.float64)
+    env = make_env()
+    try:
+        if not isinstance(env.action_space, gym.spaces.Box):
+            raise TypeError(f"sample_demos needs a Box action space, got {env.action_space}")
+        low, high = env.action_space.low, env.action_space.high
+        start = time.monotonic()
+        for i in range(n_episodes):
+            obs, _ = env.reset(seed=seed + i)
+            done = False
+            while not done:
+                mean, log_std = _gaussian(policy, obs)
+                noise = torch.randn(mean.shape, generator=generator, dtype=torch.float32)
+                action = (mean + np.exp(log_std) * noise.numpy()).astype(np.float32)
+                obs_next, reward, terminated, truncated, info = env.step(np.clip(action, low, high))
+                steps["obs"].append(np.asarray(obs, dtype=np.float32))
+                steps["actions"].append(action)
+                steps["action_mean"].append(mean)
+                steps["action_log_std"].append(log_std)
+                rewards.append(float(reward))
+                episode.append(i)
+                episode_return[i] += float(reward)
+                obs = obs_next
+                done = terminated or truncated
+            if "score" not in info:
+                raise KeyError(f"env of {object_name!r} gave no info['score'] at episode end")
+            episode_score[i] = float(info["score"])
+            if (i + 1) % log_every == 0 or i + 1 == n_episodes:
+                _log_progress(object_name, i + 1, n_episodes, time.monotonic() - start)
+    finally:
+        env.close()
+    return Demonstrations(
+        object_name=object_name,
+        obs=np.stack(steps["obs"]),
+        actions=np.stack(steps["actions"]),
+        action_mean=np.stack(steps["action_mean"]),
+        action_log_std=np.stack(steps["action_log_std"]),
+        rewards=np.asarray(rewards, dtype=np.float32),
+        episode=np.asarray(episode, dtype=np.int64),
+        episode_return=episode_return,
+        episode_score=episode_score,
+    )
+
+
+def _gaussian(policy: ActorCriticPolicy, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The policy's action mean and log-std for one observation, each (act_dim,) float32."""
+    obs_tensor, _ = policy.obs_to_tensor(obs)
+    with torch.no_grad():
+        dist = policy.get_distribution(obs_tensor)
+    if not isinstance(dist, DiagGaussianDistribution) or isinstance(
+        dist, SquashedDiagGaussianDistribution
+    ):
+        raise TypeError(f"sample_demos needs a diagonal Gaussian policy, got {type(dist).__name__}")
+    normal = dist.distribution
+    mean = normal.loc.cpu().numpy().reshape(-1).astype(np.float32)
+    log_std = torch.log(normal.scale).cpu().numpy().reshape(-1).astype(np.float32)
+    return mean, log_std
+
+
+def _log_progress(object_name: str, done: int, total: int, elapsed_s: float) -> None:
+    rate = done / elapsed_s if elapsed_s > 0 else float("inf")
+    eta_s = (total - done) / rate if rate > 0 else float("inf")
+    logger.info(
+        "demos %s: %d/%d episodes, %.2f episodes/s, ETA %.0f s",
+        object_name,
+        done,
+        total,
+        rate,
+        eta_s,
+    )
+
+
+def write_demos(
+    path: str | os.PathLike[str],
+    demos: Demonstrations,
+    provenance: Mapping[str, str | int | float],
+    *,
+    max_episode_steps: int | None = None,
+) -> None:
+    """Write ``demos`` as HDF5 at ``path``, atomically (temporary name, then rename).
+
+    ``provenance`` becomes root attributes, next to ``format_version`` and
+    ``object``; it must hold the sampling ``seed`` (int), from which episode
+    ``i``'s seed ``seed + i`` is recorded. ``max_episode_steps`` sets how the
+    terminated/truncated flags are derived (see ``Demonstrations.step_flags``).
+    """
+    _check_provenance(provenance)
+    _check_demos(demos)
+    seed = int(provenance["seed"])
+    lengths = demos.episode_length
+    terminated, truncated = demos.step_flags(max_episode_steps)
+    step_arrays = {
+        "obs": demos.obs.astype(np.float32, copy=False),
+        "actions": demos.actions.astype(np.float32, copy=False),
+        "action_mean": demos.action_mean.astype(np.float32, copy=False),
+        "action_log_std": demos.action_log_std.astype(np.float32, copy=False),
+        "rewards": demos.rewards.astype(np.float32, copy=False),
+        "terminated": terminated,
+        "truncated": truncated,
+    }
+    bounds = np.concatenate([[0], np.cumsum(lengths)])
+    episode_seeds = seed + np.arange(demos.n_episodes, dtype=np.int64)
+    with _atomic_path(Path(path)) as tmp_path, h5py.File(tmp_path, "x") as f:
+        for key, value in provenance.items():
+            f.attrs[key] = value
+        f.attrs["format_version"] = FORMAT_VERSION
+        f.attrs["object"] = demos.object_name
+        data = f.create_group("data")
+        for i in range(demos.n_episodes):
+            group = data.create_group(f"demo_{i}")
+            for name, array in step_arrays.items():
+                _create_dataset(group, name, array[bounds[i] : bounds[i + 1]])
+            group.attrs["return"] = float(demos.episode_return[i])
+            group.attrs["score"] = float(demos.episode_score[i])
+            group.attrs["seed"] = int(episode_seeds[i])
+            group.attrs["length"] = int(lengths[i])
+        episodes = f.create_group("episodes")
+        _create_dataset(episodes, "return", demos.episode_return.astype(np.float64))
+        _create_dataset(episodes, "score", demos.episode_score.astype(np.float64))
+        _create_dataset(episodes, "length", lengths)
+        _create_dataset(episodes, "seed", episode_seeds)
+
+
+def _create_dataset(group: h5py.Group, name: str, array: np.ndarray) -> None:
+    group.create_dataset(
+        name, data=array, chunks=True, compression="gzip", compression_opts=_GZIP_LEVEL
+    )
+
+
+def _check_provenance(provenance: Mapping[str, str | int | float]) -> None:
+    for key, value in provenance.items():
+        if key in _RESERVED_ATTRS:
+            raise ValueError(f"provenance key {key!r} is reserved; write_demos sets it")
+        if isinstance(value, bool) or not isinstance(value, str | int | float):
+            raise ValueError(f"provenance[{key!r}] = {value!r}: values must be str, int or float")
+    seed = provenance.get("seed")
+    if isinstance(seed, bool) or not isinstance(seed, int):
+        raise ValueError(
+            f"provenance must hold the sampling 'seed' as int (episode i used seed + i), "
+            f"got {seed!r}"
+        )
+
+
+def _check_demos(demos: Demonstrations) -> None:
+    n, n_ep = demos.n_transitions, demos.n_episodes
+    if n_ep < 1:
+        raise ValueError("demonstrations hold no episode")
+    for name in ("actions", "action_mean", "action_log_std", "rewards", "episode"):
+        if getattr(demos, name).shape[0] != n:
+            raise ValueError(f"demos.{name} has {getattr(demos, name).shape[0]} rows, obs {n}")
+    if demos.episode_score.shape != (n_ep,):
+        raise ValueError(f"demos.episode_score has shape {demos.episode_score.shape}, ({n_ep},)")
+    if np.any(np.diff(demos.episode) < 0) or np.any(demos.episode_length == 0):
+        raise ValueError(
+            f"demos.episode must be sorted and cover every episode in [0, {n_ep}) "
+            "with at least one transition each"
+        )
+
+
+@contextmanager
+def _atomic_path(path: Path) -> Iterator[Path]:
+    """Yield an unused temporary path beside ``path``; rename it onto ``path`` on success.
+
+    On any exception the temporary file is removed and ``path`` is left untouched.
+    """
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp_path = path.with_name(f".{path.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp")
+    try:
+        yield tmp_path
+        os.replace(tmp_path, path)
+    finally:
+        tmp_path.unlink(missing_ok=True)
+
+
+def load_demos(path: str | os.PathLike[str]) -> Demonstrations:
+    """Read a file written by ``write_demos``, validating version and layout.
+
+    Raises ``DemoFormatError`` naming the file and the problem for a truncated
+    or non-HDF5 file, a foreign HDF5 file, a missing group or dataset, or
+    another ``format_version``.
+    """
+    path = Path(path)
+    with _open(path) as f:
+        object_name = _check_root(path, f)
+        return _read_layout(path, f, object_name)
+
+
+def read_provenance(path: str | os.PathLike[str]) -> dict[str, str | int | float]:
+    """Root attributes of a demonstration file: the provenance, ``format_version``, ``object``."""
+    path = Path(path)
+    with _open(path) as f:
+        _check_root(path, f)
+        return {key: _python_value(value) for key, value in f.attrs.items()}
+
+
+@contextmanager
+def _open(path: Path) -> Iterator[h5py.File]:
+    """Open ``path`` read-only; HDF5 read errors become ``DemoFormatError``."""
+    if not path.is_file():
+        raise FileNotFoundError(f"no demonstration file at {path}")
+    try:
+        f = h5py.File(path, "r")
+    except OSError as exc:
+        raise DemoFormatError(f"{path}: not a readable HDF5 file ({exc})") from exc
+    with f:
+        try:
+            yield f
+        except OSError as exc:
+            raise DemoFormatError(f"{path}: unreadable data, truncated or corrupt ({exc})") from exc
+
+
+def _check_root(path: Path, f: h5py.File) -> str:
+    """Check version and object attributes; return the object name."""
+    if "format_version" not in f.attrs:
+        raise DemoFormatError(
+            f"{path}: not a cpd demonstration file (no 'format_version' root attribute)"
+        )
+    version = _python_value(f.attrs["format_version"])
+    if version != FORMAT_VERSION:
+        raise DemoFormatError(
+            f"{path}: format_version {version!r}, this code reads version {FORMAT_VERSION}"
+        )
+    object_name = f.attrs.get("object")
+    if not isinstance(object_name, str):
+        raise DemoFormatError(f"{path}: root attribute 'object' missing or not a string")
+    return object_name
+
+
+def _read_layout(path: Path, f: h5py.File, object_name: str) -> Demonstrations:
+    for group in ("data", "episodes"):
+        if not isinstance(f.get(group), h5py.Group):
+            raise DemoFormatError(f"{path}: missing group '/{group}'")
+    episodes = {name: _dataset(path, f["episodes"], name)[()] for name in _EPISODE_DATASETS}
+    n_episodes = episodes["length"].shape[0]
+    if n_episodes == 0:
+        raise DemoFormatError(f"{path}: '/episodes/length' lists no episode")
+    for name, array in episodes.items():
+        if array.shape != (n_episodes,):
+            raise DemoFormatError(
+                f"{path}: '/episodes/{name}' has shape {array.shape}, expected ({n_episodes},)"
+            )
+    expected = {f"demo_{i}" for i in range(n_episodes)}
+    if set(f["data"].keys()) != expected:
+        raise DemoFormatError(
+            f"{path}: '/data' holds {len(f['data'])} groups, expected demo_0..demo_"
+            f"{n_episodes - 1} to match '/episodes/length'"
+        )
+    steps: dict[str, list[np.ndarray]] = {name: [] for name in _STEP_DATASETS}
+    for i in range(n_episodes):
+        group = f["data"][f"demo_{i}"]
+        for name in _STEP_DATASETS:
+            array = _dataset(path, group, name)[()]
+            first = steps[name][0].shape[1:] if steps[name] else array.shape[1:]
+            if array.ndim != _STEP_NDIM[name] or array.shape[1:] != first:
+                raise DemoFormatError(
+                    f"{path}: {group.name}/{name} has shape {array.shape}, expected "
+                    f"{_STEP_NDIM[name]} dimensions matching demo_0's"
+                )
+            if array.shape[0] != episodes["length"][i]:
+                raise DemoFormatError(
+                    f"{path}: {group.name}/{name} has {array.shape[0]} steps, "
+                    f"'/episodes/length' says {episodes['length'][i]}"
+                )
+            steps[name].append(array)
+    arrays = {name: np.concatenate(chunks) for name, chunks in steps.items()}
+    return Demonstrations(
+        object_name=object_name,
+        obs=arrays["obs"].astype(np.float32, copy=False),
+        actions=arrays["actions"].astype(np.float32, copy=False),
+        action_mean=arrays["action_mean"].astype(np.float32, copy=False),
+        action_log_std=arrays["action_log_std"].astype(np.float32, copy=False),
+        rewards=arrays["rewards"].astype(np.float32, copy=False),
+        episode=np.repeat(np.arange(n_episodes, dtype=np.int64), episodes["length"]),
+        episode_return=episodes["return"].astype(np.float64, copy=False),
+        episode_score=episodes["score"].astype(np.float64, copy=False),
+    )
+
+
+def _dataset(path: Path, group: h5py.Group, name: str) -> h5py.Dataset:
+    dataset = group.get(name)
+    if not isinstance(dataset, h5py.Dataset):
+        raise DemoFormatError(f"{path}: missing dataset '{group.name}/{name}'")
+    return dataset
+
+
+def _python_value(value: Any) -> Any:
+    """HDF5 attribute value as a plain Python scalar (numpy scalars unwrapped)."""
+    return value.item() if isinstance(value, np.generic) else value

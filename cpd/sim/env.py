@@ -1,0 +1,187 @@
+"""Gymnasium environment: rotate an object in the inverted soft hand.
+
+One action (8 axis torques in [-1, 1], scaled by 65) is held for 0.01 s of
+physics, during which the applied torque ramps toward its target at 130/s.
+Resets restore an in-memory snapshot of the settled scene instead of repeating
+the 0.5 s settling physics; the optional start-pose noise is applied after
+restoring, drawn from the reset seed.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from cpd.sim.objects import OBJECT_NAMES, get_object
+from cpd.sim.reward import check_reward, paper_reward, somogym_reward, yaw_step
+from cpd.sim.scene import N_FINGERS, OBJECT_SPAWN, ObjectPose, Scene
+
+ACTION_TIME = 0.01  # seconds one action is held
+SETTLE_TIME = 0.5  # seconds of zero action before an episode
+TORQUE_SCALE = 65.0  # torque per unit action (world scale)
+TORQUE_RATE = 130.0  # torque units per second
+EPISODE_STEPS = 100
+LEAVE_DISTANCE = 5.0  # the episode ends when the object is this far from its start
+# init_noise = 1 perturbs the start yaw by up to +-1 rad and x, y by up to +-0.1.
+NOISE_POSITION_PER_UNIT = 0.1
+
+
+def _observation_layout(n_joints: int) -> dict[str, slice]:
+    sizes = {
+        "object_id": len(OBJECT_NAMES),
+        "object_position": 3,
+        "object_rpy": 3,
+        "object_velocity": 3,
+        "finger_link_positions": N_FINGERS * n_joints * 3,
+        "finger_link_velocities": N_FINGERS * n_joints * 3,
+        "applied_torques": 2 * N_FINGERS,
+    }
+    layout, start = {}, 0
+    for name, size in sizes.items():
+        layout[name] = slice(start, start + size)
+        start += size
+    return layout
+
+
+class InHandRotationEnv(gym.Env):
+    """Rotate ``object`` counter-clockwise about z; ``info["score"]`` is the yaw in degrees.
+
+    Out-of-range actions are rejected (``ValueError``), not clipped: a policy
+    that emits them has a bug worth seeing. Stable-baselines3 clips its own
+    actions to the space before stepping.
+    """
+
+    metadata = {"render_modes": []}
+
+    def __init__(
+        self,
+        object: str = "cube",  # noqa: A002 - the public keyword the issue fixes
+        bullet_time_step: float = 0.0004,
+        init_noise: float = 0.0,
+        reward: str = "paper",
+    ) -> None:
+        spec = get_object(object)
+        self.reward_name = check_reward(reward)
+        if not bullet_time_step > 0:
+            raise ValueError(f"bullet_time_step must be positive, got {bullet_time_step}")
+        if not init_noise >= 0:
+            raise ValueError(f"init_noise must be >= 0, got {init_noise}")
+        self.object_name = object
+        self.init_noise = float(init_noise)
+        self.n_substeps = round(ACTION_TIME / bullet_time_step)
+        if not math.isclose(self.n_substeps * bullet_time_step, ACTION_TIME, rel_tol=1e-9):
+            raise ValueError(f"bullet_time_step {bullet_time_step} must divide {ACTION_TIME} s")
+        self.scene = Scene(spec, bullet_time_step)
+        self.client_id = self.scene.client
+        n_joints = len(self.scene.joint_indices)
+        self.observation_layout = _observation_layout(n_joints)
+        obs_size = self.observation_layout["applied_torques"].stop
+        self.observation_space = gym.spaces.Box(-np.inf, np.inf, (obs_size,), np.float32)
+        self.action_space = gym.spaces.Box(-1.0, 1.0, (2 * N_FINGERS,), np.float32)
+        self._one_hot = np.zeros(len(OBJECT_NAMES))
+        self._one_hot[OBJECT_NAMES.index(object)] = 1.0
+        # Ramp limit per substep, cumulative within one action: rate * dt * (j + 1).
+        self._ramp = (TORQUE_RATE * bullet_time_step) * np.arange(1, self.n_substeps + 1)[:, None]
+        self._settled_state: int | None = None
+        self._torque = np.zeros(2 * N_FINGERS)
+        self._start = self._pose = ObjectPose(np.array(OBJECT_SPAWN), np.zeros(3))
+        self._yaw = 0.0
+        self._steps = 0
+
+    # -- physics --------------------------------------------------------------------
+
+    def _apply(self, action: np.ndarray) -> None:
+        """Hold ``action`` for one action period, ramping the applied torque."""
+        delta = action * TORQUE_SCALE - self._torque
+        torques = self._torque + np.sign(delta) * np.minimum(self._ramp, np.abs(delta))
+        self.scene.advance(torques)
+        self._torque = torques[-1]
+
+    def _settle(self) -> None:
+        zero = np.zeros(2 * N_FINGERS)
+        for _ in range(round(SETTLE_TIME / ACTION_TIME)):
+            self._apply(zero)
+        self._settled_state = self.scene.save()
+
+    # -- gymnasium API --------------------------------------------------------------
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        super().reset(seed=seed)
+        if self._settled_state is None:
+            self._settle()
+        else:
+            self.scene.restore(self._settled_state)
+        self._torque = np.zeros(2 * N_FINGERS)
+        start = ObjectPose(np.array(OBJECT_SPAWN), np.zeros(3))
+        if self.init_noise > 0:
+            settled = self.scene.object_pose()
+            noise = self.np_random.uniform(-1.0, 1.0, size=3) * self.init_noise
+            position = settled.position.copy()
+            position[:2] += noise[:2] * NOISE_POSITION_PER_UNIT
+            rpy = settled.rpy.copy()
+            rpy[2] += noise[2]
+            self.scene.set_object_pose(position, rpy)
+            start = ObjectPose(start.position + np.r_[noise[:2] * NOISE_POSITION_PER_UNIT, 0], rpy)
+        self._start = start
+        self._pose = self.scene.object_pose()
+        self._yaw = 0.0
+        self._steps = 0
+        return self._observation(), {"score": 0.0}
+
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        if self._settled_state is None:
+            raise RuntimeError("call reset() before step()")
+        action = self._check_action(action)
+        self._apply(action)
+        previous, self._pose = self._pose, self.scene.object_pose()
+        self._yaw += yaw_step(previous, self._pose)
+        if self.reward_name == "paper":
+            reward = paper_reward(previous, self._pose)
+        else:
+            reward = somogym_reward(self._start, previous, self._pose)
+        self._steps += 1
+        distance = float(np.linalg.norm(self._pose.position - self._start.position))
+        terminated = distance >= LEAVE_DISTANCE
+        info = {"score": math.degrees(self._yaw)}
+        return self._observation(), float(reward), terminated, False, info
+
+    def close(self) -> None:
+        self.scene.close()
+
+    # -- helpers --------------------------------------------------------------------
+
+    def _check_action(self, action: np.ndarray) -> np.ndarray:
+        """Validate an action; compute in float64 from its float32 value (as SB3 sends)."""
+        array = np.asarray(action)
+        if array.shape != self.action_space.shape:
+            raise ValueError(f"action must have shape {self.action_space.shape}, got {array.shape}")
+        array = array.astype(np.float32).astype(np.float64)
+        if not np.all(np.isfinite(array)):
+            raise ValueError(f"action contains NaN or inf: {array}")
+        if np.any(np.abs(array) > 1.0):
+            raise ValueError(f"action outside [-1, 1]: {array}")
+        return array
+
+    def _observation(self) -> np.ndarray:
+        positions, velocities = self.scene.finger_links()
+        pose = self._pose
+        parts = (
+            self._one_hot,
+            pose.position,
+            pose.rpy,
+            self.scene.object_velocity(),
+            positions.ravel(),
+            velocities.ravel(),
+            self._torque,
+        )
+        return np.concatenate(parts).astype(np.float32)
+
+    @property
+    def score_deg(self) -> float:
+        """Yaw accumulated since reset, degrees (counter-clockwise positive)."""
+        return math.degrees(self._yaw)

@@ -1,0 +1,269 @@
+"""The scene: four spring fingers, a palm, a plane above and one object.
+
+``Scene`` owns one PyBullet physics client and every body in it. All PyBullet
+calls name that client, so several scenes can live in one process. The hot
+path (``advance``) does one joint read and one torque write per finger and
+substep, with all per-joint arithmetic vectorised in numpy.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import sys
+import tempfile
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import pybullet as p
+
+from cpd.sim.finger import FingerDefinition, finger_urdf
+from cpd.sim.objects import ObjectSpec
+
+GRAVITY = (0.0, 0.0, 196.2)  # world scale 20, hand inverted: "down" is +z
+N_FINGERS = 4
+FINGER_BASES = ((0.0, -0.7, 0.0), (0.7, 0.0, 0.0), (0.0, 0.7, 0.0), (-0.7, 0.0, 0.0))
+FINGER_SPLAY_DEG = 15.0
+PALM_CENTRE = (0.0, 0.0, 1.25)
+PALM_RADIUS, PALM_LENGTH, PALM_MASS, PALM_FRICTION = 0.4, 1.0, 1.5, 0.15
+# The authors' plane: its origin at z = 12.8 with a 10-thick collision box below,
+# so the surface the object meets is at z = 2.8.
+PLANE_ORIGIN_Z, PLANE_THICKNESS, PLANE_FRICTION = 12.8, 10.0, 1.0
+OBJECT_SPAWN = (0.0, 0.0, 2.25)
+FINGER_FRICTION, FINGER_RESTITUTION = 3.0, 0.7
+
+_PALM_URDF = (
+    '<robot name="palm"><link name="palm">'
+    f'<visual><geometry><cylinder length="{PALM_LENGTH}" radius="{PALM_RADIUS}"/></geometry>'
+    '<material name="grey"><color rgba="0.5 0.5 1 1"/></material></visual>'
+    f'<collision><geometry><cylinder length="{PALM_LENGTH}" radius="{PALM_RADIUS}"/>'
+    "</geometry></collision>"
+    f'<inertial><mass value="{PALM_MASS}"/>'
+    '<inertia ixx="0.5" ixy="0" ixz="0" iyy="0.5" iyz="0" izz="0.5"/></inertial>'
+    "</link></robot>"
+)
+_PLANE_URDF = (
+    '<robot name="plane"><link name="plane">'
+    f'<contact><lateral_friction value="{PLANE_FRICTION}"/></contact>'
+    '<inertial><mass value="0"/><inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/>'
+    "</inertial>"
+    f'<collision><origin xyz="0 0 {-PLANE_THICKNESS / 2}"/>'
+    f'<geometry><box size="200 200 {PLANE_THICKNESS}"/></geometry></collision>'
+    "</link></robot>"
+)
+
+
+@contextlib.contextmanager
+def _silenced_stdout() -> Iterator[None]:
+    """Silence C-level stdout: PyBullet's URDF merger prints a line per link."""
+    sys.stdout.flush()
+    saved = os.dup(1)
+    try:
+        with open(os.devnull, "w") as devnull:
+            os.dup2(devnull.fileno(), 1)
+            yield
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)
+
+
+def _load_urdf_text(client: int, text: str, **kwargs: object) -> int:
+    """Load URDF text through a private temporary file, removed right after.
+
+    PyBullet only loads URDF from files; a per-call temporary directory means
+    concurrent processes never share, overwrite or delete each other's files.
+    """
+    with tempfile.TemporaryDirectory(prefix="cpd-sim-") as tmp:
+        path = os.path.join(tmp, "body.urdf")
+        with open(path, "w", encoding="utf-8") as handle:
+            handle.write(text)
+        with _silenced_stdout():
+            return p.loadURDF(path, physicsClientId=client, **kwargs)
+
+
+@dataclass(frozen=True)
+class ObjectPose:
+    """Object base position (world units) and roll, pitch, yaw (radians)."""
+
+    position: np.ndarray  # (3,)
+    rpy: np.ndarray  # (3,)
+
+
+class Scene:
+    """One physics client holding the hand and one object."""
+
+    def __init__(
+        self,
+        obj: ObjectSpec,
+        bullet_time_step: float,
+        finger: FingerDefinition | None = None,
+    ) -> None:
+        self.finger = finger or FingerDefinition()
+        self.object_spec = obj
+        self.bullet_time_step = bullet_time_step
+        self.client = p.connect(p.DIRECT)
+        c = self.client
+        p.setGravity(*GRAVITY, physicsClientId=c)
+        p.setPhysicsEngineParameter(enableConeFriction=1, physicsClientId=c)
+        p.setTimeStep(bullet_time_step, physicsClientId=c)
+
+        # Load order follows the authors' environment: the solver's constraint
+        # order depends on it, and the contact dynamics are chaotic.
+        self.plane_id = _load_urdf_text(c, _PLANE_URDF, basePosition=(0, 0, PLANE_ORIGIN_Z))
+        p.changeDynamics(self.plane_id, -1, lateralFriction=PLANE_FRICTION, physicsClientId=c)
+        urdf = finger_urdf(self.finger)
+        flags = p.URDF_MAINTAIN_LINK_ORDER | p.URDF_MERGE_FIXED_LINKS
+        self.finger_ids: list[int] = []
+        for base, yaw_deg in zip(FINGER_BASES, (0.0, 90.0, 180.0, 270.0), strict=True):
+            orientation = p.getQuaternionFromEuler(
+                np.deg2rad([FINGER_SPLAY_DEG, 0.0, yaw_deg]).tolist()
+            )
+            body = _load_urdf_text(
+                c,
+                urdf,
+                basePosition=base,
+                baseOrientation=orientation,
+                useFixedBase=1,
+                flags=flags,
+            )
+            self.finger_ids.append(body)
+        n_joints = p.getNumJoints(self.finger_ids[0], physicsClientId=c)
+        if n_joints != self.finger.n_joints:
+            raise RuntimeError(
+                f"finger has {n_joints} joints after merging, expected {self.finger.n_joints}"
+            )
+        self.joint_indices = list(range(n_joints))
+        axis_of_joint = [self.finger.joint_axis_index(j) for j in self.joint_indices]
+        self.stiffness = np.array([self.finger.axes[a].stiffness for a in axis_of_joint])
+        self._stiffness_list = self.stiffness.tolist()
+        friction = [self.finger.axes[a].friction_force for a in axis_of_joint]
+        for body in self.finger_ids:
+            # A zero-velocity motor with a small force limit acts as Coulomb
+            # joint friction; TORQUE_CONTROL below adds to it, it does not replace it.
+            p.setJointMotorControlArray(
+                body, self.joint_indices, p.VELOCITY_CONTROL, forces=friction, physicsClientId=c
+            )
+        for body in self.finger_ids:
+            for link in self.joint_indices:
+                p.changeDynamics(
+                    body,
+                    link,
+                    lateralFriction=FINGER_FRICTION,
+                    restitution=FINGER_RESTITUTION,
+                    physicsClientId=c,
+                )
+        #: column of the 8-vector of axis torques that drives each (finger, joint)
+        self.torque_column = np.array(
+            [[2 * f + a for a in axis_of_joint] for f in range(N_FINGERS)], dtype=np.intp
+        )
+
+        self.object_id = _load_urdf_text(
+            c, obj.urdf(), basePosition=OBJECT_SPAWN, baseOrientation=(0, 0, 0, 1)
+        )
+        p.changeDynamics(
+            self.object_id, -1, lateralFriction=obj.lateral_friction, physicsClientId=c
+        )
+        for link in range(p.getNumJoints(self.object_id, physicsClientId=c)):
+            p.changeDynamics(
+                self.object_id, link, lateralFriction=obj.lateral_friction, physicsClientId=c
+            )
+        self.palm_id = _load_urdf_text(c, _PALM_URDF, basePosition=PALM_CENTRE)
+        p.createConstraint(
+            self.palm_id,
+            -1,
+            -1,
+            -1,
+            p.JOINT_FIXED,
+            (0, 0, 0),
+            (0, 0, 0),
+            PALM_CENTRE,
+            physicsClientId=c,
+        )
+        p.changeDynamics(self.palm_id, -1, lateralFriction=PALM_FRICTION, physicsClientId=c)
+
+    # -- the hot path ---------------------------------------------------------------
+
+    def advance(self, axis_torques: np.ndarray) -> None:
+        """Run one physics substep per row of ``axis_torques`` (n_substeps, 8).
+
+        Each joint gets its spring torque ``-k q`` plus the torque of its axis;
+        PyBullet clears applied torques after every step, so this runs per
+        substep. The per-joint sums are plain Python over 10-element lists:
+        at this size that is faster than numpy's per-call overhead.
+        """
+        c = self.client
+        joints = self.joint_indices
+        stiffness = self._stiffness_list
+        bodies = self.finger_ids
+        for drive in axis_torques[:, self.torque_column].tolist():
+            for body, finger_drive in zip(bodies, drive, strict=True):
+                states = p.getJointStates(body, joints, physicsClientId=c)
+                forces = [
+                    tau - k * state[0]
+                    for state, k, tau in zip(states, stiffness, finger_drive, strict=True)
+                ]
+                p.setJointMotorControlArray(
+                    body, joints, p.TORQUE_CONTROL, forces=forces, physicsClientId=c
+                )
+            p.stepSimulation(physicsClientId=c)
+
+    # -- state ----------------------------------------------------------------------
+
+    def object_pose(self) -> ObjectPose:
+        position, orientation = p.getBasePositionAndOrientation(
+            self.object_id, physicsClientId=self.client
+        )
+        rpy = p.getEulerFromQuaternion(orientation, physicsClientId=self.client)
+        return ObjectPose(np.array(position), np.array(rpy))
+
+    def object_velocity(self) -> np.ndarray:
+        linear, _ = p.getBaseVelocity(self.object_id, physicsClientId=self.client)
+        return np.array(linear)
+
+    def set_object_pose(self, position: Sequence[float], rpy: Sequence[float]) -> None:
+        p.resetBasePositionAndOrientation(
+            self.object_id,
+            list(position),
+            p.getQuaternionFromEuler(list(rpy)),
+            physicsClientId=self.client,
+        )
+
+    def finger_links(self) -> tuple[np.ndarray, np.ndarray]:
+        """Centre-of-mass positions and linear velocities of every finger link.
+
+        Returns two arrays of shape (4, n_joints, 3), fingers in base order.
+        """
+        positions = np.empty((N_FINGERS, len(self.joint_indices), 3))
+        velocities = np.empty_like(positions)
+        for finger, body in enumerate(self.finger_ids):
+            states = p.getLinkStates(
+                body, self.joint_indices, computeLinkVelocity=1, physicsClientId=self.client
+            )
+            positions[finger] = [s[0] for s in states]
+            velocities[finger] = [s[6] for s in states]
+        return positions, velocities
+
+    def joint_angles(self) -> np.ndarray:
+        """Joint angles (radians), shape (4, n_joints)."""
+        return np.array(
+            [
+                [
+                    s[0]
+                    for s in p.getJointStates(body, self.joint_indices, physicsClientId=self.client)
+                ]
+                for body in self.finger_ids
+            ]
+        )
+
+    def save(self) -> int:
+        """Snapshot the whole simulation state in memory (for cheap resets)."""
+        return p.saveState(physicsClientId=self.client)
+
+    def restore(self, state_id: int) -> None:
+        p.restoreState(stateId=state_id, physicsClientId=self.client)
+
+    def close(self) -> None:
+        if self.client >= 0 and p.isConnected(physicsClientId=self.client):
+            p.disconnect(physicsClientId=self.client)
+        self.client = -1
