@@ -357,7 +357,9 @@ def _open(path: Path) -> Iterator[h5py.File]:
     try:
         f = h5py.File(path, "r")
     except OSError as exc:
-        raise DemoFormatError(f"{path}: not a readable HDF5 file ({exc})") from exc
+        raise DemoFormatError(
+            f"{path}: not a readable HDF5 file: truncated, corrupt or another format ({exc})"
+        ) from exc
     with f:
         try:
             yield f

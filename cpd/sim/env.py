@@ -10,7 +10,7 @@ restoring, drawn from the reset seed.
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, ClassVar
 
 import gymnasium as gym
 import numpy as np
@@ -54,11 +54,11 @@ class InHandRotationEnv(gym.Env):
     actions to the space before stepping.
     """
 
-    metadata = {"render_modes": []}
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": []}
 
     def __init__(
         self,
-        object: str = "cube",  # noqa: A002 - the public keyword the issue fixes
+        object: str = "cube",
         bullet_time_step: float = 0.0004,
         init_noise: float = 0.0,
         reward: str = "paper",
@@ -86,6 +86,7 @@ class InHandRotationEnv(gym.Env):
         # Ramp limit per substep, cumulative within one action: rate * dt * (j + 1).
         self._ramp = (TORQUE_RATE * bullet_time_step) * np.arange(1, self.n_substeps + 1)[:, None]
         self._settled_state: int | None = None
+        self._settled_links: tuple[np.ndarray, np.ndarray] | None = None
         self._torque = np.zeros(2 * N_FINGERS)
         self._start = self._pose = ObjectPose(np.array(OBJECT_SPAWN), np.zeros(3))
         self._yaw = 0.0
@@ -105,6 +106,9 @@ class InHandRotationEnv(gym.Env):
         for _ in range(round(SETTLE_TIME / ACTION_TIME)):
             self._apply(zero)
         self._settled_state = self.scene.save()
+        # restoreState leaves PyBullet's cached link frames stale until the next
+        # step, so the reset observation reuses the links read right after settling.
+        self._settled_links = self.scene.finger_links()
 
     # -- gymnasium API --------------------------------------------------------------
 
@@ -131,7 +135,7 @@ class InHandRotationEnv(gym.Env):
         self._pose = self.scene.object_pose()
         self._yaw = 0.0
         self._steps = 0
-        return self._observation(), {"score": 0.0}
+        return self._observation(self._settled_links), {"score": 0.0}
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         if self._settled_state is None:
@@ -167,8 +171,8 @@ class InHandRotationEnv(gym.Env):
             raise ValueError(f"action outside [-1, 1]: {array}")
         return array
 
-    def _observation(self) -> np.ndarray:
-        positions, velocities = self.scene.finger_links()
+    def _observation(self, links: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
+        positions, velocities = links if links is not None else self.scene.finger_links()
         pose = self._pose
         parts = (
             self._one_hot,

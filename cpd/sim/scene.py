@@ -91,11 +91,11 @@ class ObjectPose:
 
 
 class Scene:
-    """One physics client holding the hand and one object."""
+    """One physics client holding the hand and one object (or none: free space)."""
 
     def __init__(
         self,
-        obj: ObjectSpec,
+        obj: ObjectSpec | None,
         bullet_time_step: float,
         finger: FingerDefinition | None = None,
     ) -> None:
@@ -158,15 +158,15 @@ class Scene:
             [[2 * f + a for a in axis_of_joint] for f in range(N_FINGERS)], dtype=np.intp
         )
 
-        self.object_id = _load_urdf_text(
-            c, obj.urdf(), basePosition=OBJECT_SPAWN, baseOrientation=(0, 0, 0, 1)
-        )
-        p.changeDynamics(
-            self.object_id, -1, lateralFriction=obj.lateral_friction, physicsClientId=c
-        )
-        for link in range(p.getNumJoints(self.object_id, physicsClientId=c)):
+        self.object_id = -1
+        if obj is not None:
+            self.object_id = _load_urdf_text(
+                c, obj.urdf(), basePosition=OBJECT_SPAWN, baseOrientation=(0, 0, 0, 1)
+            )
+            # Only the base link gets the object friction, as in the authors' code:
+            # the cross's second bar keeps PyBullet's default (0.5).
             p.changeDynamics(
-                self.object_id, link, lateralFriction=obj.lateral_friction, physicsClientId=c
+                self.object_id, -1, lateralFriction=obj.lateral_friction, physicsClientId=c
             )
         self.palm_id = _load_urdf_text(c, _PALM_URDF, basePosition=PALM_CENTRE)
         p.createConstraint(

@@ -1,0 +1,224 @@
+"""The simulated hand on real PyBullet: API, determinism, physics sanity, bad input."""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+
+import gymnasium as gym
+import numpy as np
+import pybullet as p
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import cpd.sim
+from cpd.sim.env import TORQUE_RATE, TORQUE_SCALE
+from cpd.sim.finger import FingerDefinition
+from cpd.sim.scene import Scene
+
+GRIP_AND_TURN = np.array([-0.5, 1.0] * 4, dtype=np.float32)  # flex toward palm, adduct
+
+
+def make(obj: str = "cube", **kwargs) -> gym.Env:
+    return gym.make(cpd.sim.ENV_ID, object=obj, **kwargs)
+
+
+def rollout(env: gym.Env, actions: np.ndarray, seed: int = 0) -> tuple[np.ndarray, float]:
+    obs, _ = env.reset(seed=seed)
+    observations = [obs]
+    info = {"score": 0.0}
+    for action in actions:
+        obs, _, terminated, truncated, info = env.step(action)
+        observations.append(obs)
+        if terminated or truncated:
+            break
+    return np.stack(observations), info["score"]
+
+
+def random_actions(n: int, seed: int = 1) -> np.ndarray:
+    return np.random.default_rng(seed).uniform(-1, 1, (n, 8)).astype(np.float32)
+
+
+@pytest.mark.parametrize("name", cpd.sim.OBJECT_NAMES)
+def test_check_env_passes(name: str) -> None:
+    env = make(name)
+    check_env(env.unwrapped, skip_render_check=True)
+    env.close()
+
+
+def test_observation_shape_and_layout() -> None:
+    env = make("rect")
+    obs, info = env.reset(seed=0)
+    layout = env.unwrapped.observation_layout
+    assert obs.shape == (262,) and obs.dtype == np.float32
+    assert info["score"] == 0.0
+    assert list(layout) == [
+        "object_id",
+        "object_position",
+        "object_rpy",
+        "object_velocity",
+        "finger_link_positions",
+        "finger_link_velocities",
+        "applied_torques",
+    ]
+    assert sum(s.stop - s.start for s in layout.values()) == obs.size
+    one_hot = obs[layout["object_id"]]
+    assert one_hot.tolist() == [0, 0, 0, 1, 0]  # bunny, cross, cube, rect, teddy
+    z = obs[layout["object_position"]][2]
+    assert 1.75 < z < 2.8
+    assert isinstance(env.unwrapped.client_id, int)
+    env.close()
+
+
+def test_one_hot_order_is_alphabetical_and_fixed() -> None:
+    assert cpd.sim.OBJECT_NAMES == ("bunny", "cross", "cube", "rect", "teddy")
+    assert list(cpd.sim.OBJECT_NAMES) == sorted(cpd.sim.CATALOG)
+
+
+def test_unknown_object_lists_valid_names() -> None:
+    with pytest.raises(ValueError, match=r"unknown object 'sphere'.*bunny, cross, cube"):
+        make("sphere")
+
+
+def test_unknown_reward_is_rejected() -> None:
+    with pytest.raises(ValueError, match="unknown reward"):
+        make("cube", reward="dense")
+
+
+@pytest.mark.parametrize(
+    "action, message",
+    [
+        (np.zeros(7, dtype=np.float32), "shape"),
+        (np.full(8, np.nan, dtype=np.float32), "NaN"),
+        (np.full(8, 1.5, dtype=np.float32), "outside"),
+    ],
+)
+def test_bad_actions_are_rejected(action: np.ndarray, message: str) -> None:
+    env = make("cube")
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match=message):
+        env.step(action)
+    env.close()
+
+
+def test_same_seed_and_actions_give_identical_observations() -> None:
+    actions = random_actions(30)
+    env_a, env_b = make("cross", init_noise=0.1), make("cross", init_noise=0.1)
+    obs_a, _ = rollout(env_a, actions, seed=7)
+    obs_b, _ = rollout(env_b, actions, seed=7)
+    obs_c, _ = rollout(env_a, actions, seed=8)
+    np.testing.assert_array_equal(obs_a, obs_b)
+    assert not np.array_equal(obs_a, obs_c)  # the seed moves the start pose
+    env_a.close()
+    env_b.close()
+
+
+def test_interleaved_envs_match_a_separate_process() -> None:
+    """Two envs stepped alternately in one process equal a run in another process."""
+    actions = random_actions(20)
+    env_a, env_b = make("cube"), make("teddy")
+    env_a.reset(seed=3)
+    env_b.reset(seed=3)
+    for action in actions:
+        obs_a, *_ = env_a.step(action)
+        obs_b, *_ = env_b.step(-action)
+    code = (
+        "import sys, json, numpy as np, gymnasium as gym, cpd.sim\n"
+        "acts = np.random.default_rng(1).uniform(-1, 1, (20, 8)).astype(np.float32)\n"
+        "out = {}\n"
+        "for name, sign in (('cube', 1), ('teddy', -1)):\n"
+        "    env = gym.make(cpd.sim.ENV_ID, object=name); env.reset(seed=3)\n"
+        "    for a in acts: obs, *_ = env.step(sign * a)\n"
+        "    out[name] = obs.tolist()\n"
+        "sys.stdout.write(json.dumps(out))\n"
+    )
+    result = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True
+    )
+    other = json.loads(result.stdout.strip().splitlines()[-1])
+    np.testing.assert_array_equal(obs_a, np.array(other["cube"], dtype=np.float32))
+    np.testing.assert_array_equal(obs_b, np.array(other["teddy"], dtype=np.float32))
+
+
+def test_restored_reset_equals_freshly_settled_scene() -> None:
+    actions = random_actions(40, seed=5)
+    env = make("rect")
+    first, first_score = rollout(env, actions)  # settles the scene
+    second, second_score = rollout(env, actions)  # restores the snapshot
+    fresh, fresh_score = rollout(make("rect"), actions)
+    np.testing.assert_array_equal(first, second)
+    np.testing.assert_array_equal(first, fresh)
+    assert first_score == second_score == fresh_score
+
+
+@pytest.mark.parametrize("name", cpd.sim.OBJECT_NAMES)
+def test_zero_action_keeps_object_between_palm_and_plane(name: str) -> None:
+    env = make(name)
+    env.reset(seed=0)
+    scene = env.unwrapped.scene
+    # Starts clear of palm and plane (no interpenetration beyond solver slop).
+    for body in (scene.palm_id, scene.plane_id):
+        points = p.getClosestPoints(scene.object_id, body, 0.05, physicsClientId=scene.client)
+        assert min((pt[8] for pt in points), default=1.0) > -0.01, name
+    zero = np.zeros(8, dtype=np.float32)
+    for _ in range(100):
+        obs, _, terminated, truncated, _ = env.step(zero)
+        assert not terminated
+    assert truncated  # TimeLimit at 100 steps
+    x, y, z = obs[env.unwrapped.observation_layout["object_position"]]
+    assert 1.2 < z < 2.8 and math.hypot(x, y) < 0.5, (name, x, y, z)
+    env.close()
+
+
+def test_held_flexion_torque_settles_near_tau_over_k() -> None:
+    """Free space (no object, palm or gravity): driven joints settle at ~tau/k."""
+    finger = FingerDefinition()
+    scene = Scene(None, 0.0004, finger)
+    p.removeBody(scene.palm_id, physicsClientId=scene.client)  # bent fingers would touch it
+    p.setGravity(0, 0, 0, physicsClientId=scene.client)  # gravity would add its own moment
+    tau = -0.1 * TORQUE_SCALE  # negative flexion bends toward the palm; small: no finger contact
+    torques = np.zeros((25, 8))
+    torques[:, 0::2] = tau
+    tips_before = scene.finger_links()[0][:, -1, :2]
+    for _ in range(200):  # 2 s
+        scene.advance(torques)
+    angles = scene.joint_angles()
+    expected = tau / finger.axes[0].stiffness
+    np.testing.assert_allclose(angles[:, 0::2], expected, rtol=0.1)
+    np.testing.assert_allclose(angles[:, 1::2], 0.0, atol=1e-3)
+    tips_after = scene.finger_links()[0][:, -1, :2]
+    assert np.all(np.linalg.norm(tips_after, axis=1) < np.linalg.norm(tips_before, axis=1) - 0.2)
+    scene.close()
+
+
+def test_torque_ramps_at_the_specified_rate() -> None:
+    env = make("cube")
+    obs, _ = env.reset(seed=0)
+    torque_slice = env.unwrapped.observation_layout["applied_torques"]
+    action = np.array([1, -1, 0.5, 0, 0, 0, 0, 0], dtype=np.float32)
+    per_step = TORQUE_RATE * 0.01
+    for step in range(1, 31):
+        obs, *_ = env.step(action)
+        expected = np.sign(action) * np.minimum(per_step * step, np.abs(action) * TORQUE_SCALE)
+        np.testing.assert_allclose(obs[torque_slice], expected, rtol=1e-5, atol=1e-5)
+    env.close()
+
+
+def test_constant_grip_and_turn_rotates_the_cube() -> None:
+    env = make("cube")
+    _, score = rollout(env, np.repeat(GRIP_AND_TURN[None], 100, axis=0))
+    assert score > 30.0
+    _, mirrored = rollout(env, np.repeat((GRIP_AND_TURN * np.tile([1, -1], 4))[None], 100, axis=0))
+    assert mirrored < -30.0  # the opposite adduction turns it clockwise
+    env.close()
+
+
+def test_package_directory_stays_untouched(tmp_path) -> None:
+    import pathlib
+
+    package = pathlib.Path(cpd.sim.__file__).parent
+    before = sorted(path.name for path in package.iterdir())
+    make("bunny").reset(seed=0)
+    assert sorted(path.name for path in package.iterdir()) == before

@@ -1,0 +1,169 @@
+"""The student and the distillation loop, without physics."""
+
+import logging
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch
+from stable_baselines3 import PPO
+
+from cpd.demos import Demonstrations
+from cpd.distill.strategies import TrainingData, Transitions, make_strategy
+from cpd.distill.student import actor_parameters, make_student, policy_gaussian, save_student
+from cpd.distill.trainer import EpochLog, distill, minibatch_rows
+
+OBS_DIM, ACT_DIM, T = 4, 2, 10
+OBSERVATION_SPACE = gym.spaces.Box(-np.inf, np.inf, (OBS_DIM,), np.float32)
+ACTION_SPACE = gym.spaces.Box(-1.0, 1.0, (ACT_DIM,), np.float32)
+# Both tasks map the same kind of state x to opposite actions, +-tanh(x W); only the last
+# observation (a task flag, +1 or -1) tells them apart, as the object one-hot does.
+W = np.array([[1.0, -0.5], [0.5, 1.0], [-1.0, 0.5]], np.float32)
+
+
+@pytest.fixture(autouse=True)
+def one_thread():
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(threads)
+
+
+def make_task(name: str, flag: float, n_episodes: int, seed: int) -> Demonstrations:
+    rng = np.random.default_rng(seed)
+    n = n_episodes * T
+    x = rng.standard_normal((n, OBS_DIM - 1)).astype(np.float32)
+    obs = np.concatenate([x, np.full((n, 1), flag, np.float32)], axis=1)
+    actions = (flag * np.tanh(x @ W)).astype(np.float32)
+    return Demonstrations(
+        object_name=name,
+        obs=obs,
+        actions=actions,
+        action_mean=actions.copy(),
+        action_log_std=np.full_like(actions, -2.0),
+        rewards=np.zeros(n, np.float32),
+        episode=np.repeat(np.arange(n_episodes), T),
+        episode_return=np.arange(n_episodes, dtype=np.float64),
+        episode_score=np.arange(n_episodes, dtype=np.float64),
+    )
+
+
+def action_error(student: PPO, experience: Demonstrations) -> float:
+    """Mean over states of ||mu(s) - a*||^2, the student's deterministic action error."""
+    with torch.no_grad():
+        mean, _ = policy_gaussian(student.policy, torch.from_numpy(experience.obs))
+    return float(((mean.numpy() - experience.actions) ** 2).sum(axis=1).mean())
+
+
+def test_policy_gaussian_is_what_predict_uses():
+    student = make_student(OBSERVATION_SPACE, ACTION_SPACE, seed=0)
+    obs = np.random.default_rng(0).standard_normal((16, OBS_DIM)).astype(np.float32) * 5
+    mean, log_std = policy_gaussian(student.policy, torch.from_numpy(obs))
+    distribution = student.policy.get_distribution(torch.from_numpy(obs)).distribution
+    torch.testing.assert_close(mean, distribution.mean, rtol=0, atol=0)
+    torch.testing.assert_close(log_std.exp(), distribution.stddev)
+    assert log_std.shape == (16, ACT_DIM) and torch.all(log_std == 0)  # SB3's log_std init
+    actions, _ = student.predict(obs, deterministic=True)
+    np.testing.assert_array_equal(actions, np.clip(mean.detach().numpy(), -1, 1))
+
+
+def test_saved_student_loads_with_ppo_load_and_predicts_the_same(tmp_path):
+    student = make_student(OBSERVATION_SPACE, ACTION_SPACE, seed=3)
+    distill(student, TrainingData(Transitions.from_demonstrations(make_task("a", 1, 4, 0))))
+    path = save_student(student, tmp_path / "students" / "student.zip")
+    loaded = PPO.load(path)
+    obs = np.random.default_rng(1).standard_normal((32, OBS_DIM)).astype(np.float32)
+    expected, _ = student.predict(obs, deterministic=True)
+    actual, _ = loaded.predict(obs, deterministic=True)
+    np.testing.assert_array_equal(actual, expected)
+    with pytest.raises(ValueError, match=r"\.zip"):
+        save_student(student, tmp_path / "student.pt")
+
+
+def test_same_seed_gives_bit_identical_weights_other_seed_does_not():
+    task, memory = make_task("a", 1, 6, 0), make_task("b", -1, 2, 1)
+    data = TrainingData(
+        Transitions.from_demonstrations(task), Transitions.from_demonstrations(memory)
+    )
+
+    def train(seed: int) -> list[torch.Tensor]:
+        student = make_student(OBSERVATION_SPACE, ACTION_SPACE, seed=0)
+        distill(student, data, "nll", epochs=2, batch_size=10, seed=seed)
+        return [p.detach().clone() for p in student.policy.parameters()]
+
+    first, second, other = train(5), train(5), train(6)
+    assert all(torch.equal(a, b) for a, b in zip(first, second, strict=True))
+    assert not all(torch.equal(a, b) for a, b in zip(first, other, strict=True))
+
+
+def test_distill_trains_the_actor_only_and_reports_each_epoch(caplog):
+    student = make_student(OBSERVATION_SPACE, ACTION_SPACE, seed=0)
+    actor = {id(p) for p in actor_parameters(student.policy)}
+    before = {name: p.detach().clone() for name, p in student.policy.named_parameters()}
+    records: list[EpochLog] = []
+    data = TrainingData(Transitions.from_demonstrations(make_task("a", 1, 5, 0)))
+    with caplog.at_level(logging.INFO, logger="cpd.distill.trainer"):
+        losses = distill(
+            student, data, "kl_exact", epochs=3, batch_size=16, on_epoch=records.append
+        )
+    assert len(losses) == 3 and losses[-1] < losses[0]
+    assert [r.epoch for r in records] == [1, 2, 3]
+    assert [r.mean_loss for r in records] == losses
+    assert all(r.samples == 50 and r.samples_per_s > 0 for r in records)
+    assert sum("epoch 3/3" in message for message in caplog.messages) == 1
+    for name, p in student.policy.named_parameters():
+        changed = not torch.equal(p, before[name])
+        assert changed == (id(p) in actor), name
+
+
+def test_minibatches_cover_current_once_and_split_half_memory():
+    generator = torch.Generator().manual_seed(0)
+    n_current, n_memory = 23, 7
+    batches = minibatch_rows(n_current, n_memory, batch_size=10, generator=generator)
+    current = torch.cat([b[: b.shape[0] // 2] for b in batches])
+    memory = torch.cat([b[b.shape[0] // 2 :] for b in batches])
+    assert sorted(current.tolist()) == list(range(n_current))
+    assert all(memory >= n_current) and all(memory < n_current + n_memory)
+    assert [b.shape[0] for b in batches] == [10, 10, 10, 10, 6]  # 5 current + 5 memory
+    counts = torch.bincount(memory - n_current, minlength=n_memory)
+    assert counts.max() - counts.min() <= 1  # 23 replays spread over 7 rows: 3 or 4 each
+    plain = minibatch_rows(n_current, 0, batch_size=10, generator=generator)
+    assert sorted(torch.cat(plain).tolist()) == list(range(n_current))
+    with pytest.raises(ValueError, match="odd"):
+        minibatch_rows(n_current, n_memory, batch_size=9, generator=generator)
+
+
+def test_unknown_optimizer_and_loss_raise():
+    student = make_student(OBSERVATION_SPACE, ACTION_SPACE, seed=0)
+    data = TrainingData(Transitions.from_demonstrations(make_task("a", 1, 1, 0)))
+    with pytest.raises(ValueError, match="adadelta, adam, sgd"):
+        distill(student, data, optimizer="rmsprop")
+    with pytest.raises(ValueError, match="valid losses"):
+        distill(student, data, loss="huber")
+
+
+@pytest.mark.parametrize("optimizer, lr", [("adam", 1e-2), ("sgd", 0.1)])
+def test_other_optimizers_reduce_the_loss(optimizer, lr):
+    student = make_student(OBSERVATION_SPACE, ACTION_SPACE, seed=0)
+    data = TrainingData(Transitions.from_demonstrations(make_task("a", 1, 5, 0)))
+    losses = distill(student, data, epochs=5, batch_size=10, optimizer=optimizer, lr=lr)
+    assert losses[-1] < 0.5 * losses[0]
+
+
+def test_naive_forgets_the_first_task_while_cumulative_and_replay_keep_it():
+    task_a, task_b = make_task("a", 1.0, 20, seed=0), make_task("b", -1.0, 20, seed=1)
+    held_out_a = make_task("a", 1.0, 20, seed=2)
+    errors = {}
+    for name in ["Naive", "Cumulative", "ReplayBR"]:
+        strategy = make_strategy(name, memory_size_episodes=5, episode_length=T, seed=0)
+        student = make_student(OBSERVATION_SPACE, ACTION_SPACE, seed=0)
+        for experience in (task_a, task_b):
+            data = strategy.training_data(experience)
+            distill(student, data, "mse", epochs=20, batch_size=20, seed=0)
+            strategy.update(experience)
+        errors[name] = (action_error(student, held_out_a), action_error(student, task_b))
+    # Untrained or forgotten, the error is ~E||2 tanh(xW)||^2 ~ 4; learned, it is < 0.05.
+    assert errors["Naive"][0] > 2.0, errors
+    for name in ["Cumulative", "ReplayBR"]:
+        assert errors[name][0] < 0.2, (name, errors)
+    assert all(error_b < 0.2 for _, error_b in errors.values()), errors
