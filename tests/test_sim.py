@@ -17,8 +17,7 @@ import cpd.sim
 from cpd.sim.env import TORQUE_RATE, TORQUE_SCALE
 from cpd.sim.finger import FingerDefinition
 from cpd.sim.scene import Scene
-
-GRIP_AND_TURN = np.array([-0.5, 1.0] * 4, dtype=np.float32)  # flex toward palm, adduct
+from cpd.sim.scripted import GRIP_AND_TURN
 
 
 def make(obj: str = "cube", **kwargs) -> gym.Env:

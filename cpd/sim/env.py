@@ -62,6 +62,7 @@ class InHandRotationEnv(gym.Env):
         bullet_time_step: float = 0.0004,
         init_noise: float = 0.0,
         reward: str = "paper",
+        solver_iterations: int | None = None,
     ) -> None:
         spec = get_object(object)
         self.reward_name = check_reward(reward)
@@ -74,7 +75,9 @@ class InHandRotationEnv(gym.Env):
         self.n_substeps = round(ACTION_TIME / bullet_time_step)
         if not math.isclose(self.n_substeps * bullet_time_step, ACTION_TIME, rel_tol=1e-9):
             raise ValueError(f"bullet_time_step {bullet_time_step} must divide {ACTION_TIME} s")
-        self.scene = Scene(spec, bullet_time_step)
+        if solver_iterations is not None and solver_iterations < 1:
+            raise ValueError(f"solver_iterations must be >= 1, got {solver_iterations}")
+        self.scene = Scene(spec, bullet_time_step, solver_iterations=solver_iterations)
         self.client_id = self.scene.client
         n_joints = len(self.scene.joint_indices)
         self.observation_layout = _observation_layout(n_joints)

@@ -98,6 +98,7 @@ class Scene:
         obj: ObjectSpec | None,
         bullet_time_step: float,
         finger: FingerDefinition | None = None,
+        solver_iterations: int | None = None,
     ) -> None:
         self.finger = finger or FingerDefinition()
         self.object_spec = obj
@@ -107,6 +108,8 @@ class Scene:
         p.setGravity(*GRAVITY, physicsClientId=c)
         p.setPhysicsEngineParameter(enableConeFriction=1, physicsClientId=c)
         p.setTimeStep(bullet_time_step, physicsClientId=c)
+        if solver_iterations is not None:  # opt-in speed preset; PyBullet's default is 50
+            p.setPhysicsEngineParameter(numSolverIterations=solver_iterations, physicsClientId=c)
 
         # Load order follows the authors' environment: the solver's constraint
         # order depends on it, and the contact dynamics are chaotic.
