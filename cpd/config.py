@@ -1,0 +1,227 @@
+"""The workflow configuration: validation against the schema, and typed sections.
+
+The JSON schema in ``workflow/schemas/config.schema.yaml`` is the single source
+of keys, defaults and allowed names; Snakemake validates ``config`` with it and
+:func:`load_config` does the same from Python. The dataclasses below are what
+the code reads, and they add the checks a schema cannot express (e.g. that the
+PPO budget is a whole number of rollouts). They have no defaults of their own:
+defaults live in the schema only, so build them from a validated config.
+"""
+
+from __future__ import annotations
+
+import copy
+from collections.abc import Iterator, Mapping
+from dataclasses import dataclass, fields
+from pathlib import Path
+from typing import Any, Self
+
+import jsonschema
+import yaml
+
+SCHEMA_PATH = Path(__file__).resolve().parents[1] / "workflow" / "schemas" / "config.schema.yaml"
+
+
+class ConfigError(ValueError):
+    """A configuration that the workflow would reject; the message names the key and value."""
+
+
+def load_schema(path: Path = SCHEMA_PATH) -> dict[str, Any]:
+    """The config JSON schema (YAML)."""
+    if not path.is_file():
+        raise ConfigError(f"config schema not found at {path}; run from a checkout of the repo")
+    with open(path) as handle:
+        return yaml.safe_load(handle)
+
+
+def _with_defaults(validator_class: type) -> type:
+    """A validator class that fills in ``default`` values while validating, as Snakemake does."""
+    validate_properties = validator_class.VALIDATORS["properties"]
+
+    def set_defaults(validator, properties, instance, schema) -> Iterator:
+        if isinstance(instance, dict):
+            for name, subschema in properties.items():
+                if "default" in subschema:
+                    instance.setdefault(name, copy.deepcopy(subschema["default"]))
+        yield from validate_properties(validator, properties, instance, schema)
+
+    return jsonschema.validators.extend(validator_class, {"properties": set_defaults})
+
+
+def _describe(error: jsonschema.ValidationError) -> str:
+    where = ".".join(str(part) for part in error.absolute_path) or "<top level>"
+    return f"{where}: {error.message}"
+
+
+def validate_config(data: Mapping[str, Any], source: str = "config") -> dict[str, Any]:
+    """A validated deep copy of ``data`` with schema defaults filled in.
+
+    Raises :class:`ConfigError` listing every violation as ``key.path: message``.
+    """
+    schema = load_schema()
+    validator = _with_defaults(jsonschema.Draft202012Validator)(schema)
+    config = copy.deepcopy(dict(data))
+    errors = sorted(validator.iter_errors(config), key=lambda e: list(map(str, e.absolute_path)))
+    if errors:
+        details = "\n  ".join(_describe(error) for error in errors)
+        raise ConfigError(f"invalid {source}:\n  {details}")
+    Config.from_dict(config)
+    return config
+
+
+def load_config(path: str | Path) -> dict[str, Any]:
+    """Read a YAML config file and validate it (see :func:`validate_config`)."""
+    path = Path(path)
+    with open(path) as handle:
+        data = yaml.safe_load(handle) or {}
+    if not isinstance(data, dict):
+        raise ConfigError(f"{path}: expected a mapping of sections, got {type(data).__name__}")
+    return validate_config(data, source=str(path))
+
+
+class _Section:
+    """Construction of a config dataclass from its (validated) mapping."""
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> Self:
+        names = {f.name for f in fields(cls)}  # type: ignore[arg-type]
+        unknown, missing = sorted(set(data) - names), sorted(names - set(data))
+        if unknown or missing:
+            raise ConfigError(
+                f"{cls.__name__}: unknown keys {unknown}, missing keys {missing};"
+                " build sections from a config that validate_config accepted"
+            )
+        return cls(**data)
+
+
+@dataclass(frozen=True)
+class PhysicsConfig(_Section):
+    """Simulator settings; the same for training, demonstrations and evaluation."""
+
+    bullet_time_step: float  # seconds per PyBullet substep
+    init_noise: float
+    reward: str
+
+    def env_kwargs(self) -> dict[str, Any]:
+        """Keyword arguments of ``gymnasium.make("cpd/InHandRotation-v0", ...)``."""
+        return {
+            "bullet_time_step": self.bullet_time_step,
+            "init_noise": self.init_noise,
+            "reward": self.reward,
+        }
+
+
+@dataclass(frozen=True)
+class PPOConfig(_Section):
+    """PPO hyper-parameters and the evaluation schedule of expert training.
+
+    Step counts are environment steps summed over the ``n_envs`` environments.
+    """
+
+    total_timesteps: int
+    n_envs: int
+    n_steps: int
+    batch_size: int
+    n_epochs: int
+    learning_rate: float
+    gamma: float
+    gae_lambda: float
+    clip_range: float
+    ent_coef: float
+    vf_coef: float
+    max_grad_norm: float
+    log_std_init: float
+    eval_every: int
+    eval_episodes: int
+
+    @property
+    def rollout_steps(self) -> int:
+        """Environment steps per PPO update (``n_steps`` in each of ``n_envs`` envs)."""
+        return self.n_steps * self.n_envs
+
+    def __post_init__(self) -> None:
+        # PPO only stops and evaluates between rollouts, so budgets that are not
+        # whole rollouts would silently overshoot; say so instead.
+        rollout = self.rollout_steps
+        for name in ("total_timesteps", "eval_every"):
+            value = getattr(self, name)
+            if value % rollout:
+                raise ConfigError(
+                    f"ppo.{name} = {value} is not a multiple of ppo.n_steps * ppo.n_envs"
+                    f" = {rollout}; use e.g. {max(rollout, value - value % rollout)}"
+                )
+        if self.batch_size > rollout:
+            raise ConfigError(
+                f"ppo.batch_size = {self.batch_size} exceeds the rollout of {rollout} steps"
+            )
+
+
+@dataclass(frozen=True)
+class DemosConfig(_Section):
+    """How many stochastic expert episodes each demonstration holds."""
+
+    episodes: int
+    seed: int
+
+
+@dataclass(frozen=True)
+class RecordConfig(_Section):
+    """Seed of the recorded rollouts."""
+
+    seed: int
+
+
+@dataclass(frozen=True)
+class DistillConfig(_Section):
+    """Supervised training of the student on one experience."""
+
+    epochs: int
+    batch_size: int  # transitions
+    optimizer: str
+    lr: float
+    loss: str
+    priority: str
+
+
+@dataclass(frozen=True)
+class EvalConfig(_Section):
+    """Deterministic evaluation of students and experts on every object."""
+
+    episodes: int
+    seed: int
+
+
+@dataclass(frozen=True)
+class Config:
+    """The whole validated configuration."""
+
+    objects: tuple[str, ...]
+    expert_seeds: tuple[int, ...]
+    physics: PhysicsConfig
+    ppo: PPOConfig
+    demos: DemosConfig
+    record: RecordConfig
+    distill: DistillConfig
+    strategies: tuple[str, ...]
+    memory_sizes: tuple[int, ...]  # episodes
+    losses: tuple[str, ...]
+    runs: int
+    eval: EvalConfig
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> Config:
+        """Typed view of a config that :func:`validate_config` accepted."""
+        return cls(
+            objects=tuple(data["objects"]),
+            expert_seeds=tuple(data["expert_seeds"]),
+            physics=PhysicsConfig.from_dict(data["physics"]),
+            ppo=PPOConfig.from_dict(data["ppo"]),
+            demos=DemosConfig.from_dict(data["demos"]),
+            record=RecordConfig.from_dict(data["record"]),
+            distill=DistillConfig.from_dict(data["distill"]),
+            strategies=tuple(data["strategies"]),
+            memory_sizes=tuple(data["memory_sizes"]),
+            losses=tuple(data["losses"]),
+            runs=int(data["runs"]),
+            eval=EvalConfig.from_dict(data["eval"]),
+        )

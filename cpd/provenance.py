@@ -1,0 +1,206 @@
+"""Provenance: hashes of code, configs and files, and atomic artifact writes.
+
+Every artifact of the workflow records what made it (config hash, code hash,
+seed, hashes of its inputs, package versions). The same code hashes are passed
+to Snakemake as rule ``params``, so a change to the code a stage executes
+reruns exactly that stage and its descendants.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import logging
+import os
+import tempfile
+from collections.abc import Iterable, Iterator, Mapping
+from contextlib import contextmanager
+from dataclasses import asdict, dataclass, field
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+PACKAGE_ROOT = Path(__file__).resolve().parent
+"""The ``cpd`` package directory; code paths are resolved and reported relative to it."""
+
+TRACKED_PACKAGES = (
+    "cpd",
+    "numpy",
+    "torch",
+    "stable-baselines3",
+    "gymnasium",
+    "pybullet",
+    "h5py",
+    "snakemake",
+)
+"""Distributions whose versions go into every provenance record."""
+
+_CHUNK = 1 << 20
+
+
+def sha256_file(path: str | os.PathLike[str]) -> str:
+    """Hex sha256 of a file's bytes."""
+    digest = hashlib.sha256()
+    with open(path, "rb") as handle:
+        while chunk := handle.read(_CHUNK):
+            digest.update(chunk)
+    return digest.hexdigest()
+
+
+def canonical(value: Any) -> Any:
+    """A copy of a JSON-like value with every mapping's keys sorted, recursively.
+
+    Snakemake compares ``params`` by their ``repr``; sorting keys makes that
+    comparison (and :func:`config_hash`) blind to the order keys have in a YAML file.
+    """
+    if isinstance(value, Mapping):
+        return {str(key): canonical(value[key]) for key in sorted(value)}
+    if isinstance(value, list | tuple):
+        return [canonical(item) for item in value]
+    return value
+
+
+def config_hash(section: Any) -> str:
+    """Hex sha256 of a config section, independent of key order."""
+    text = json.dumps(canonical(section), sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def code_files(modules: Iterable[str], root: Path = PACKAGE_ROOT) -> list[Path]:
+    """The Python files behind ``modules``, each a file or a package directory under ``root``.
+
+    ``modules`` are paths relative to the package, e.g. ``"sim"`` (every ``.py``
+    below ``cpd/sim``) or ``"experts.py"``; a missing one is an error, so a
+    renamed module cannot silently drop out of a stage's hash.
+    """
+    files: set[Path] = set()
+    for module in modules:
+        path = root / module
+        if path.is_dir():
+            files.update(p for p in path.rglob("*.py") if "__pycache__" not in p.parts)
+        elif path.is_file():
+            files.add(path)
+        else:
+            raise FileNotFoundError(f"code hash: no module {module!r} under {root}")
+    return sorted(files)
+
+
+def code_hash(modules: Iterable[str], root: Path = PACKAGE_ROOT) -> str:
+    """Hex sha256 over the relative paths and contents of the files behind ``modules``."""
+    digest = hashlib.sha256()
+    for path in code_files(modules, root):
+        digest.update(path.relative_to(root).as_posix().encode())
+        digest.update(b"\0")
+        digest.update(path.read_bytes())
+        digest.update(b"\0")
+    return digest.hexdigest()
+
+
+def package_versions(names: Iterable[str] = TRACKED_PACKAGES) -> dict[str, str]:
+    """Installed versions of ``names``; ``"not installed"`` for a missing one."""
+    versions = {}
+    for name in names:
+        try:
+            versions[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            versions[name] = "not installed"
+    return versions
+
+
+@dataclass(frozen=True)
+class Provenance:
+    """What made an artifact: enough to tell whether two artifacts share a cause.
+
+    ``inputs`` maps each upstream file to its sha256; ``config`` is the config
+    section the producing stage read, ``config_hash`` its hash.
+    """
+
+    stage: str
+    config_hash: str
+    code_hash: str
+    seed: int | None
+    config: dict[str, Any]
+    inputs: dict[str, str] = field(default_factory=dict)
+    versions: dict[str, str] = field(default_factory=package_versions)
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+    def attributes(self) -> dict[str, str | int]:
+        """Flat scalar form for file attributes (HDF5): nested values as JSON text.
+
+        A missing seed is left out, since attributes cannot hold None.
+        """
+        flat: dict[str, str | int] = {
+            "stage": self.stage,
+            "config_hash": self.config_hash,
+            "code_hash": self.code_hash,
+            "config": json.dumps(self.config, sort_keys=True),
+            "inputs": json.dumps(self.inputs, sort_keys=True),
+            "versions": json.dumps(self.versions, sort_keys=True),
+        }
+        if self.seed is not None:
+            flat["seed"] = self.seed
+        return flat
+
+
+def make_provenance(
+    stage: str,
+    config: Mapping[str, Any],
+    code: str,
+    seed: int | None = None,
+    inputs: Iterable[str | os.PathLike[str]] = (),
+) -> Provenance:
+    """A :class:`Provenance` for ``stage``, hashing ``config`` and every file in ``inputs``."""
+    return Provenance(
+        stage=stage,
+        config_hash=config_hash(config),
+        code_hash=code,
+        seed=seed,
+        config=canonical(config),
+        inputs={os.fspath(path): sha256_file(path) for path in inputs},
+    )
+
+
+@contextmanager
+def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
+    """Yield a temporary path beside ``path``; rename it onto ``path`` if the block succeeds.
+
+    A reader (or a rerun after a crash) never sees a half-written artifact.
+    """
+    target = Path(path)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
+    os.close(fd)
+    tmp_path = Path(tmp)
+    try:
+        yield tmp_path
+        os.replace(tmp_path, target)
+    finally:
+        tmp_path.unlink(missing_ok=True)
+
+
+def write_json(path: str | os.PathLike[str], value: Any) -> None:
+    """Write ``value`` as indented JSON, atomically."""
+    with atomic_path(path) as tmp:
+        tmp.write_text(json.dumps(value, indent=2, sort_keys=True) + "\n")
+
+
+def write_manifest(path: str | os.PathLike[str], files: Iterable[str | os.PathLike[str]]) -> None:
+    """Write a JSON manifest mapping each file to its sha256 and size in bytes."""
+    entries = {
+        os.fspath(f): {"sha256": sha256_file(f), "bytes": os.path.getsize(f)}
+        for f in sorted(files, key=os.fspath)
+    }
+    write_json(path, {"files": entries})
+
+
+def log_to(path: str | os.PathLike[str], level: int = logging.INFO) -> None:
+    """Send the root logger (and Python warnings) to the file ``path``, for a workflow job."""
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    handler = logging.FileHandler(path, mode="w")
+    handler.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(name)s: %(message)s"))
+    root = logging.getLogger()
+    root.addHandler(handler)
+    root.setLevel(level)
+    logging.captureWarnings(True)

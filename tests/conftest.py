@@ -1,0 +1,56 @@
+"""Shared fixtures: the repository, validated configs, and a scratch copy of the workflow."""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+import sys
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from cpd.config import Config, validate_config
+
+REPO = Path(__file__).resolve().parents[1]
+SNAKEMAKE = [sys.executable, "-m", "snakemake"]
+WORKFLOW_FILES = ("Snakefile", "config.yaml", "workflow")
+
+
+@pytest.fixture(scope="session")
+def repo() -> Path:
+    return REPO
+
+
+def tiny_config(**overrides: Mapping[str, Any]) -> Config:
+    """The schema defaults with ``overrides`` merged into their sections."""
+    data: dict[str, Any] = {}
+    for section, values in overrides.items():
+        data[section] = dict(values) if isinstance(values, Mapping) else values
+    return Config.from_dict(validate_config(data))
+
+
+@pytest.fixture
+def workflow_copy(tmp_path: Path) -> Path:
+    """The Snakefile, config and workflow/ copied into an empty directory (no results)."""
+    for name in WORKFLOW_FILES:
+        source = REPO / name
+        if source.is_dir():
+            shutil.copytree(source, tmp_path / name, ignore=shutil.ignore_patterns("__pycache__"))
+        else:
+            shutil.copy2(source, tmp_path / name)
+    return tmp_path
+
+
+def snakemake(directory: Path, *args: str, timeout: float = 120) -> subprocess.CompletedProcess:
+    """Run Snakemake in ``directory``; stdout and stderr together in ``.stdout``."""
+    return subprocess.run(
+        [*SNAKEMAKE, *args],
+        cwd=directory,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        timeout=timeout,
+        check=False,
+    )

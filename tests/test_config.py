@@ -1,0 +1,113 @@
+"""The config schema and cpd.config: good configs pass, each bad case is named, registries agree."""
+
+from __future__ import annotations
+
+import typing
+from pathlib import Path
+
+import pytest
+import yaml
+from conftest import REPO, snakemake
+
+import cpd.sim
+from cpd.config import Config, ConfigError, PPOConfig, load_config, load_schema, validate_config
+from cpd.distill.losses import LOSSES
+from cpd.distill.strategies import STRATEGIES, Priority
+from cpd.distill.trainer import OPTIMIZERS
+from cpd.sim.reward import REWARDS
+
+CONFIG_FILES = ["config.yaml", "workflow/configs/smoke.yaml", "workflow/configs/paper.yaml"]
+
+# (overrides, text the error must contain)
+BAD_CONFIGS = {
+    "unknown object": ({"objects": ["cube", "sphere"]}, "'sphere'"),
+    "repeated object": ({"objects": ["cube", "cube"]}, "objects"),
+    "unknown strategy": ({"strategies": ["Naive", "ReplayXY"]}, "'ReplayXY'"),
+    "unknown loss": ({"losses": ["mse", "l1"]}, "'l1'"),
+    "empty seed list": ({"expert_seeds": []}, "expert_seeds"),
+    "zero runs": ({"runs": 0}, "runs"),
+    "zero memory size": ({"memory_sizes": [100, 0]}, "memory_sizes.1"),
+    "negative memory size": ({"memory_sizes": [-10]}, "memory_sizes.0"),
+    "unknown top-level key": ({"epochs": 3}, "'epochs' was unexpected"),
+    "unknown nested key": ({"ppo": {"lr": 0.1}}, "'lr' was unexpected"),
+    "unknown reward": ({"physics": {"reward": "dense"}}, "'dense'"),
+    "string number": ({"ppo": {"learning_rate": "1e-3"}}, "ppo.learning_rate"),
+    "budget not whole rollouts": ({"ppo": {"total_timesteps": 2500}}, "ppo.total_timesteps"),
+}
+
+
+@pytest.mark.parametrize("path", CONFIG_FILES)
+def test_shipped_configs_are_valid(path: str) -> None:
+    config = Config.from_dict(load_config(REPO / path))
+    assert config.objects and config.expert_seeds
+
+
+def test_defaults_fill_every_section() -> None:
+    config = validate_config({})
+    schema = load_schema()
+    assert set(config) == set(schema["properties"])
+    assert config["objects"] == ["cube", "rect", "bunny", "cross", "teddy"]
+    assert config["ppo"]["learning_rate"] == 1e-3 and config["ppo"]["batch_size"] == 100
+
+
+def test_validation_does_not_touch_its_input() -> None:
+    data = {"ppo": {"n_steps": 1000, "eval_every": 1000, "total_timesteps": 1000}}
+    validate_config(data)
+    assert data == {"ppo": {"n_steps": 1000, "eval_every": 1000, "total_timesteps": 1000}}
+
+
+@pytest.mark.parametrize("case", BAD_CONFIGS, ids=list(BAD_CONFIGS))
+def test_bad_config_is_rejected_naming_the_value(case: str) -> None:
+    overrides, expected = BAD_CONFIGS[case]
+    with pytest.raises(ConfigError) as error:
+        validate_config(overrides)
+    assert expected in str(error.value)
+
+
+def test_load_config_names_the_file(tmp_path: Path) -> None:
+    path = tmp_path / "bad.yaml"
+    path.write_text(yaml.safe_dump({"runs": 0}))
+    with pytest.raises(ConfigError, match=r"bad\.yaml"):
+        load_config(path)
+
+
+def test_ppo_rollout_checks() -> None:
+    base = validate_config({})["ppo"]
+    assert PPOConfig.from_dict(base).rollout_steps == base["n_steps"] * base["n_envs"]
+    with pytest.raises(ConfigError, match="batch_size"):
+        PPOConfig.from_dict({**base, "n_steps": 50, "eval_every": 50, "total_timesteps": 100})
+    with pytest.raises(ConfigError, match="missing keys"):
+        PPOConfig.from_dict({"n_steps": 100})
+
+
+def _enum(schema: dict, *path: str) -> list[str]:
+    node = schema
+    for key in path:
+        node = node[key]
+    return node["enum"]
+
+
+def test_schema_names_equal_code_registries() -> None:
+    schema = load_schema()
+    assert _enum(schema, "$defs", "object") == list(cpd.sim.OBJECT_NAMES)
+    assert _enum(schema, "$defs", "loss") == list(LOSSES)
+    assert set(_enum(schema, "properties", "strategies", "items")) == set(STRATEGIES) - {"Joint"}
+    assert _enum(schema, "properties", "physics", "properties", "reward") == list(REWARDS)
+    assert _enum(schema, "properties", "distill", "properties", "optimizer") == list(OPTIMIZERS)
+    priority = _enum(schema, "properties", "distill", "properties", "priority")
+    assert priority == list(typing.get_args(Priority))
+
+
+@pytest.mark.parametrize(
+    "case", ["unknown object", "unknown top-level key", "budget not whole rollouts"]
+)
+def test_snakemake_rejects_bad_config_before_any_job(workflow_copy: Path, case: str) -> None:
+    overrides, expected = BAD_CONFIGS[case]
+    config = validate_config({})
+    for key, value in overrides.items():
+        config[key] = {**config[key], **value} if isinstance(value, dict) else value
+    (workflow_copy / "bad.yaml").write_text(yaml.safe_dump(config))
+    result = snakemake(workflow_copy, "-n", "--configfile", "bad.yaml")
+    assert result.returncode != 0
+    assert expected in result.stdout
+    assert "Job stats" not in result.stdout

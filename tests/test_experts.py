@@ -1,0 +1,222 @@
+"""Expert training on the real hand (tiny budgets), resuming from checkpoints, selection."""
+
+from __future__ import annotations
+
+import csv
+import json
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+from conftest import tiny_config
+from stable_baselines3.common.callbacks import BaseCallback
+
+from cpd.evaluate import episode_seeds, make_env, run_episodes
+from cpd.experts import (
+    EVALUATION_COLUMNS,
+    Checkpoints,
+    Evaluation,
+    ExpertFiles,
+    TrainingState,
+    load_expert,
+    read_evaluations,
+    select_expert,
+    train_expert,
+    write_evaluations,
+)
+from cpd.provenance import make_provenance
+
+# One rollout = one 100-step episode, so resuming after a rollout is exact.
+TINY_PPO = {
+    "total_timesteps": 300,
+    "n_steps": 100,
+    "batch_size": 100,
+    "n_epochs": 2,
+    "eval_every": 100,
+    "eval_episodes": 1,
+}
+
+
+class Interrupted(Exception):
+    """Stands for the job being killed."""
+
+
+class KillAfter(BaseCallback):
+    """Raise at the start of the first rollout after ``steps`` steps (after their checkpoint)."""
+
+    def __init__(self, steps: int) -> None:
+        super().__init__()
+        self.steps = steps
+
+    def _on_step(self) -> bool:
+        return True
+
+    def _on_rollout_start(self) -> None:
+        if self.num_timesteps >= self.steps:
+            raise Interrupted
+
+
+def files_in(directory: Path) -> ExpertFiles:
+    return ExpertFiles(
+        best_model=directory / "best_model.zip",
+        final_model=directory / "final_model.zip",
+        evaluations=directory / "evaluations.csv",
+        meta=directory / "meta.json",
+    )
+
+
+def train(directory: Path, callback: BaseCallback | None = None, seed: int = 0):
+    config = tiny_config(ppo=TINY_PPO)
+    provenance = make_provenance("train_expert", {"ppo": TINY_PPO}, "test-code", seed=seed)
+    return train_expert(
+        "cube",
+        seed,
+        config.ppo,
+        config.physics,
+        files_in(directory / "out"),
+        directory / "out.ckpt",
+        provenance,
+        callback=callback,
+    )
+
+
+def actor_weights(path: Path) -> list[torch.Tensor]:
+    return [p.detach().clone() for p in load_expert(path).policy.parameters()]
+
+
+@pytest.mark.slow
+def test_tiny_training_writes_every_output(tmp_path: Path) -> None:
+    result = train(tmp_path)
+    files = files_in(tmp_path / "out")
+    assert result.total_timesteps == 300 and result.resumed_from_step == 0
+    with open(files.evaluations, newline="") as handle:
+        rows = list(csv.DictReader(handle))
+    assert tuple(rows[0]) == EVALUATION_COLUMNS
+    assert [int(r["steps"]) for r in rows] == [100, 200, 300]
+    best = max(read_evaluations(files.evaluations), key=lambda e: e.mean_return)
+    assert result.best_step == best.steps
+    meta = json.loads(files.meta.read_text())
+    assert meta["result"]["best_return"] == pytest.approx(best.mean_return)
+    assert meta["provenance"]["seed"] == 0 and meta["provenance"]["code_hash"] == "test-code"
+    model = load_expert(files.final_model)
+    assert model.observation_space.shape == (262,) and model.num_timesteps == 300
+    assert model.learning_rate == 1e-3 and model.batch_size == 100
+    assert load_expert(files.best_model).num_timesteps == result.best_step
+    assert not (tmp_path / "out.ckpt").exists()
+
+
+@pytest.mark.slow
+def test_killed_training_resumes_from_its_checkpoint(tmp_path: Path) -> None:
+    with pytest.raises(Interrupted):
+        train(tmp_path / "killed", callback=KillAfter(100))
+    pointer = json.loads((tmp_path / "killed" / "out.ckpt" / "latest.json").read_text())
+    assert pointer["steps"] == 100
+    assert not (tmp_path / "killed" / "out" / "final_model.zip").exists()
+
+    resumed = train(tmp_path / "killed")
+    assert resumed.resumed_from_step == 100 and resumed.total_timesteps == 300
+    evaluations = read_evaluations(tmp_path / "killed" / "out" / "evaluations.csv")
+    assert [e.steps for e in evaluations] == [100, 200, 300]
+    assert not (tmp_path / "killed" / "out.ckpt").exists()
+
+    # Rollouts end on episode boundaries and the start state is deterministic,
+    # so restoring the RNG states makes the resumed run exactly the uninterrupted one.
+    straight = train(tmp_path / "straight")
+    assert straight.final_return == resumed.final_return
+    for a, b in zip(
+        actor_weights(tmp_path / "killed" / "out" / "final_model.zip"),
+        actor_weights(tmp_path / "straight" / "out" / "final_model.zip"),
+        strict=True,
+    ):
+        assert torch.equal(a, b)
+
+
+class FakeModel:
+    def save(self, path: Path) -> None:
+        Path(path).write_bytes(b"model")
+
+
+def test_checkpoint_of_other_settings_is_not_resumed(tmp_path: Path) -> None:
+    state = TrainingState(
+        fingerprint="settings-a",
+        num_timesteps=100,
+        evaluations=[Evaluation(100, 1.0, 2.0, 0.0, 0.0)],
+    )
+    Checkpoints(tmp_path, "settings-a").save(FakeModel(), state, best_model=None)
+    state = replace(state, num_timesteps=200)
+    step_dir = Checkpoints(tmp_path, "settings-a").save(FakeModel(), state, best_model=None)
+    assert [p.name for p in tmp_path.glob("step*")] == [step_dir.name]
+    latest = Checkpoints(tmp_path, "settings-a").latest()
+    assert latest is not None and latest[1].num_timesteps == 200
+    assert Checkpoints(tmp_path, "settings-b").latest() is None
+
+
+def test_best_evaluation_is_the_earliest_highest_return() -> None:
+    evaluations = [Evaluation(s, r, 0.0, 0.0, 0.0) for s, r in ((1, 5.0), (2, 7.0), (3, 7.0))]
+    assert TrainingState("f", 3, evaluations).best.steps == 2
+    assert TrainingState("f", 0).best is None
+
+
+def test_evaluations_roundtrip(tmp_path: Path) -> None:
+    evaluations = [Evaluation(100, -1.5, 3.25, 0.5, 0.25), Evaluation(200, 2.0, 60.0, 0.0, 0.0)]
+    write_evaluations(tmp_path / "e.csv", evaluations)
+    assert read_evaluations(tmp_path / "e.csv") == evaluations
+
+
+def test_selection_takes_the_best_return_lowest_seed_on_ties(tmp_path: Path) -> None:
+    metas, models = {}, {}
+    for seed, best_return in ((0, 10.0), (1, 30.0), (2, 30.0)):
+        metas[seed] = tmp_path / f"meta{seed}.json"
+        metas[seed].write_text(
+            json.dumps(
+                {
+                    "result": {
+                        "best_step": 100,
+                        "best_return": best_return,
+                        "best_score": best_return / 10,
+                        "final_return": 0.0,
+                        "final_score": 0.0,
+                    }
+                }
+            )
+        )
+        models[seed] = tmp_path / f"model{seed}.zip"
+        models[seed].write_bytes(bytes([seed]))
+    selection = select_expert("cube", metas, models)
+    assert selection.seed == 1
+    figures = selection.to_dict()
+    assert [c["seed"] for c in figures["candidates"]] == [0, 1, 2]
+    assert figures["candidates"][2]["best_score"] == pytest.approx(3.0)
+    assert len({c["model_sha256"] for c in figures["candidates"]}) == 3
+    np.testing.assert_equal(figures["object"], "cube")
+
+
+class ConstantPolicy:
+    """Holds one action; stands for a trained policy in evaluation tests."""
+
+    def __init__(self, value: float) -> None:
+        self.action = np.full(8, value, dtype=np.float32)
+
+    def predict(self, observation, state=None, episode_start=None, deterministic=False):
+        assert observation.shape == (262,)
+        return self.action, None
+
+
+def test_evaluation_runs_whole_episodes_reproducibly() -> None:
+    env = make_env("cube", tiny_config().physics)
+    try:
+        first = run_episodes(ConstantPolicy(0.5), env, n_episodes=1, seed=3)
+        again = run_episodes(ConstantPolicy(0.5), env, n_episodes=1, seed=3)
+    finally:
+        env.close()
+    assert first.lengths.tolist() == [100]
+    assert np.isfinite(first.scores).all() and first.summary()["score"] == first.mean_score
+    np.testing.assert_array_equal(first.returns, again.returns)
+
+
+def test_evaluation_seeds_are_apart_from_training_seeds() -> None:
+    seeds = episode_seeds(0, 5)
+    assert seeds == episode_seeds(0, 5) and len(set(seeds)) == 5
+    assert not set(seeds) & set(range(100)) and seeds != episode_seeds(1, 5)

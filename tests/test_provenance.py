@@ -1,0 +1,102 @@
+"""Hashes, provenance records, atomic writes and the manifest."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from pathlib import Path
+
+import pytest
+
+from cpd.provenance import (
+    PACKAGE_ROOT,
+    atomic_path,
+    canonical,
+    code_files,
+    code_hash,
+    config_hash,
+    make_provenance,
+    package_versions,
+    sha256_file,
+    write_manifest,
+)
+
+
+@pytest.fixture
+def package(tmp_path: Path) -> Path:
+    root = tmp_path / "pkg"
+    (root / "sim" / "__pycache__").mkdir(parents=True)
+    (root / "sim" / "env.py").write_text("STEPS = 100\n")
+    (root / "sim" / "__pycache__" / "env.cpython-311.pyc").write_bytes(b"\0junk")
+    (root / "experts.py").write_text("LR = 1e-3\n")
+    (root / "demos.py").write_text("N = 1\n")
+    return root
+
+
+def test_code_hash_follows_exactly_the_named_modules(package: Path) -> None:
+    before = code_hash(["sim", "experts.py"], package)
+    (package / "demos.py").write_text("N = 2\n")
+    (package / "sim" / "__pycache__" / "env.cpython-311.pyc").write_bytes(b"other")
+    assert code_hash(["sim", "experts.py"], package) == before
+    (package / "sim" / "env.py").write_text("STEPS = 200\n")
+    assert code_hash(["sim", "experts.py"], package) != before
+
+
+def test_code_hash_sees_new_files_and_rejects_missing_modules(package: Path) -> None:
+    before = code_hash(["sim"], package)
+    (package / "sim" / "scene.py").write_text("")
+    assert code_hash(["sim"], package) != before
+    assert [p.name for p in code_files(["sim"], package)] == ["env.py", "scene.py"]
+    with pytest.raises(FileNotFoundError, match=r"record\.py"):
+        code_hash(["record.py"], package)
+
+
+def test_real_package_stages_hash() -> None:
+    assert len(code_hash(["sim", "experts.py", "evaluate.py"], PACKAGE_ROOT)) == 64
+
+
+def test_config_hash_ignores_key_order() -> None:
+    a = {"ppo": {"n_steps": 100, "lr": 0.001}, "seed": 1}
+    b = {"seed": 1, "ppo": {"lr": 0.001, "n_steps": 100}}
+    assert config_hash(a) == config_hash(b)
+    assert repr(canonical(a)) == repr(canonical(b))
+    assert config_hash(a) != config_hash({**a, "seed": 2})
+
+
+def test_provenance_records_inputs_and_flattens(tmp_path: Path) -> None:
+    upstream = tmp_path / "model.zip"
+    upstream.write_bytes(b"weights")
+    record = make_provenance("demos", {"episodes": 2}, "c0de", seed=3, inputs=[upstream])
+    assert record.inputs == {str(upstream): hashlib.sha256(b"weights").hexdigest()}
+    assert record.config_hash == config_hash({"episodes": 2})
+    flat = record.attributes()
+    assert all(isinstance(v, str | int) for v in flat.values())
+    assert flat["seed"] == 3 and json.loads(flat["config"]) == {"episodes": 2}
+    assert "seed" not in make_provenance("select", {}, "c0de").attributes()
+
+
+def test_package_versions_include_the_stack() -> None:
+    versions = package_versions()
+    assert versions["torch"].startswith("2.13")
+    assert package_versions(["no-such-distribution"]) == {"no-such-distribution": "not installed"}
+
+
+def test_atomic_path_leaves_nothing_on_failure(tmp_path: Path) -> None:
+    target = tmp_path / "sub" / "table.csv"
+    with pytest.raises(RuntimeError), atomic_path(target) as tmp:
+        tmp.write_text("half")
+        raise RuntimeError("killed")
+    assert not target.exists() and list(target.parent.iterdir()) == []
+    with atomic_path(target) as tmp:
+        tmp.write_text("whole")
+    assert target.read_text() == "whole" and list(target.parent.iterdir()) == [target]
+
+
+def test_manifest_lists_sha256_of_every_file(tmp_path: Path) -> None:
+    files = [tmp_path / "b.txt", tmp_path / "a.txt"]
+    for i, f in enumerate(files):
+        f.write_text(str(i))
+    write_manifest(tmp_path / "manifest.json", files)
+    entries = json.loads((tmp_path / "manifest.json").read_text())["files"]
+    assert list(entries) == sorted(str(f) for f in files)
+    assert entries[str(files[0])] == {"sha256": sha256_file(files[0]), "bytes": 1}

@@ -1,0 +1,52 @@
+# Smoke scale: tiny budgets so the whole DAG runs in a few minutes on 2 cores
+# (CI runs it). Results are meaningless; only the plumbing is exercised.
+#   snakemake -j2 results/tables/cpd_M100.csv --configfile workflow/configs/smoke.yaml
+
+objects: [cube, rect]
+expert_seeds: [0, 1]
+
+physics:
+  bullet_time_step: 0.0004
+  init_noise: 0.0
+  reward: paper
+
+ppo:
+  total_timesteps: 200
+  n_envs: 1
+  n_steps: 100
+  batch_size: 100
+  n_epochs: 2
+  learning_rate: 0.001
+  gamma: 0.99
+  gae_lambda: 0.95
+  clip_range: 0.2
+  ent_coef: 0.0
+  vf_coef: 0.5
+  max_grad_norm: 0.5
+  log_std_init: 0.0
+  eval_every: 100
+  eval_episodes: 1
+
+demos:
+  episodes: 2
+  seed: 0
+
+record:
+  seed: 0
+
+distill:
+  epochs: 1
+  batch_size: 100
+  optimizer: adadelta
+  lr: 1.0
+  loss: kl
+  priority: return
+
+strategies: [Naive, ReplayBR, ReplayRP, ReplayRPR, ReplayEX, Cumulative]
+memory_sizes: [100]
+losses: [mse, kl]
+runs: 1
+
+eval:
+  episodes: 1
+  seed: 0

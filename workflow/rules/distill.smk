@@ -1,0 +1,110 @@
+# Stage 3: continual distillation of the experts into one student, one job per
+# (strategy, M, loss, run), and the experts' evaluation (the tables' reference row).
+# Paths, path helpers and input functions live in common.smk.
+
+
+rule distill_replay:
+    input:
+        demos=expand(DEMOS, object=CONFIG.objects),
+    output:
+        **CPD_RUN["replay"],
+        students=students_after(CPD_RUN_DIR["replay"], CONFIG.objects),
+    wildcard_constraints:
+        strategy="|".join(REPLAY_STRATEGIES),
+    params:
+        strategy="{strategy}",
+        memory_size="{M}",
+        stream=list(CONFIG.objects),
+        distill=distill_params,
+        eval=SECTION["eval"],
+        physics=SECTION["physics"],
+        code=CODE["distill"],
+    log:
+        log_path("distill", "{strategy}/M{M}/{loss}/run{run}"),
+    benchmark:
+        benchmark_path("distill", "{strategy}/M{M}/{loss}/run{run}")
+    threads: 1
+    resources:
+        mem_mb=4000,
+    conda:
+        "../envs/cpd.yaml"
+    script:
+        "../scripts/distill.py"
+
+
+rule distill_baseline:
+    input:
+        demos=expand(DEMOS, object=CONFIG.objects),
+    output:
+        **CPD_RUN["baseline"],
+        students=students_after(CPD_RUN_DIR["baseline"], CONFIG.objects),
+    wildcard_constraints:
+        strategy="|".join(BASELINE_STRATEGIES),
+    params:
+        strategy="{strategy}",
+        memory_size=None,
+        stream=list(CONFIG.objects),
+        distill=distill_params,
+        eval=SECTION["eval"],
+        physics=SECTION["physics"],
+        code=CODE["distill"],
+    log:
+        log_path("distill", "{strategy}/{loss}/run{run}"),
+    benchmark:
+        benchmark_path("distill", "{strategy}/{loss}/run{run}")
+    threads: 1
+    resources:
+        mem_mb=4000,
+    conda:
+        "../envs/cpd.yaml"
+    script:
+        "../scripts/distill.py"
+
+
+rule distill_joint:
+    input:
+        demos=expand(DEMOS, object=CONFIG.objects),
+    output:
+        **CPD_RUN["joint"],
+        students=students_after(CPD_RUN_DIR["joint"], ["joint"]),
+    params:
+        strategy="Joint",
+        memory_size=None,
+        stream=list(CONFIG.objects),
+        distill=relevant_distill_settings("Joint", SECTION["distill"]),
+        eval=SECTION["eval"],
+        physics=SECTION["physics"],
+        code=CODE["distill"],
+    log:
+        log_path("distill", "Joint/{loss}/run{run}"),
+    benchmark:
+        benchmark_path("distill", "Joint/{loss}/run{run}")
+    threads: 1
+    resources:
+        mem_mb=4000,
+    conda:
+        "../envs/cpd.yaml"
+    script:
+        "../scripts/distill.py"
+
+
+rule evaluate_expert:
+    input:
+        **SELECTED,
+    output:
+        **EXPERT_SCORES,
+    params:
+        eval=SECTION["eval"],
+        physics=SECTION["physics"],
+        code=CODE["evaluate_expert"],
+    log:
+        log_path("evaluate_expert", "{object}"),
+    benchmark:
+        benchmark_path("evaluate_expert", "{object}")
+    threads: 1
+    resources:
+        mem_mb=1000,
+    conda:
+        "../envs/cpd.yaml"
+    script:
+        "../scripts/evaluate_expert.py"

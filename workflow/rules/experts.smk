@@ -1,0 +1,46 @@
+# Stage 1: PPO experts, several seeds per object, and the selection of the best.
+
+
+rule train_expert:
+    output:
+        **EXPERT,
+    params:
+        ppo=SECTION["ppo"],
+        physics=SECTION["physics"],
+        code=CODE["experts"],
+        # Kept across attempts so that a killed job resumes; not an output, so
+        # Snakemake never deletes it. train_expert removes it once done.
+        checkpoint_dir=EXPERT_CHECKPOINTS,
+    log:
+        log_path("train_expert", "{object}/seed{seed}"),
+    benchmark:
+        benchmark_path("train_expert", "{object}/seed{seed}")
+    threads: 1
+    resources:
+        mem_mb=2000,
+    conda:
+        "../envs/cpd.yaml"
+    script:
+        "../scripts/train_expert.py"
+
+
+rule select_expert:
+    input:
+        metas=candidates("meta"),
+        models=candidates("best_model"),
+    output:
+        **SELECTED,
+    params:
+        seeds=list(CONFIG.expert_seeds),
+        code=CODE["select"],
+    log:
+        log_path("select_expert", "{object}"),
+    benchmark:
+        benchmark_path("select_expert", "{object}")
+    threads: 1
+    resources:
+        mem_mb=500,
+    conda:
+        "../envs/cpd.yaml"
+    script:
+        "../scripts/select_expert.py"

@@ -1,0 +1,224 @@
+# Stage 4: the paper's tables and the figures, from the score matrices of every run.
+# The continual strategies use the config's distill.loss; paths and input
+# functions live in common.smk.
+
+
+rule table_cpd:
+    input:
+        unpack(cpd_table_inputs),
+    output:
+        table=report(
+            CPD_TABLE["table"],
+            caption="../report/table_cpd.rst",
+            category="Tables",
+            subcategory="Replay strategies (Table III)",
+            labels={"table": "cpd", "M": "{M}"},
+        ),
+        markdown=CPD_TABLE["markdown"],
+        long=CPD_TABLE["long"],
+        metrics=report(
+            CPD_TABLE["metrics"],
+            caption="../report/table_metrics.rst",
+            category="Tables",
+            subcategory="Continual-learning metrics",
+            labels={"table": "metrics", "M": "{M}"},
+        ),
+        metrics_markdown=CPD_TABLE["metrics_markdown"],
+    params:
+        strategies=list(CONFIG.strategies),
+        stream=list(CONFIG.objects),
+        loss=CONFIG.distill.loss,
+        code=CODE["tables"],
+    log:
+        log_path("table_cpd", "M{M}"),
+    benchmark:
+        benchmark_path("table_cpd", "M{M}")
+    threads: 1
+    resources:
+        mem_mb=1000,
+    conda:
+        "../envs/cpd.yaml"
+    script:
+        "../scripts/table_cpd.py"
+
+
+rule table_loss:
+    input:
+        **loss_table_inputs(),
+    output:
+        table=report(
+            LOSS_TABLE["table"],
+            caption="../report/table_loss.rst",
+            category="Tables",
+            subcategory="Losses (Table I)",
+            labels={"table": "loss"},
+        ),
+        markdown=LOSS_TABLE["markdown"],
+        long=LOSS_TABLE["long"],
+    params:
+        losses=list(CONFIG.losses),
+        stream=list(CONFIG.objects),
+        code=CODE["tables"],
+    log:
+        log_path("table_loss", "loss"),
+    benchmark:
+        benchmark_path("table_loss", "loss")
+    threads: 1
+    resources:
+        mem_mb=1000,
+    conda:
+        "../envs/cpd.yaml"
+    script:
+        "../scripts/table_loss.py"
+
+
+rule table_baselines:
+    input:
+        **baselines_table_inputs(),
+    output:
+        table=report(
+            BASELINES_TABLE["table"],
+            caption="../report/table_baselines.rst",
+            category="Tables",
+            subcategory="Baselines (Table II)",
+            labels={"table": "baselines"},
+        ),
+        markdown=BASELINES_TABLE["markdown"],
+        long=BASELINES_TABLE["long"],
+    params:
+        strategies=BASELINE_STRATEGIES,
+        stream=list(CONFIG.objects),
+        loss=CONFIG.distill.loss,
+        code=CODE["tables"],
+    log:
+        log_path("table_baselines", "baselines"),
+    benchmark:
+        benchmark_path("table_baselines", "baselines")
+    threads: 1
+    resources:
+        mem_mb=1000,
+    conda:
+        "../envs/cpd.yaml"
+    script:
+        "../scripts/table_baselines.py"
+
+
+rule figure_scores_replay:
+    input:
+        scores=figure_score_runs,
+    output:
+        report(
+            FIGURE["scores_replay"],
+            caption="../report/score_matrix.rst",
+            category="Figures",
+            subcategory="Score matrices",
+            labels={"strategy": "{strategy}", "M": "{M}"},
+        ),
+    wildcard_constraints:
+        strategy="|".join(REPLAY_STRATEGIES),
+    params:
+        figure="score_matrix",
+        title="{strategy}, M = {M} episodes",
+        stream=list(CONFIG.objects),
+        code=CODE["figures"],
+    log:
+        log_path("figure_scores", "{strategy}_M{M}"),
+    benchmark:
+        benchmark_path("figure_scores", "{strategy}_M{M}")
+    threads: 1
+    resources:
+        mem_mb=1000,
+    conda:
+        "../envs/cpd.yaml"
+    script:
+        "../scripts/figures.py"
+
+
+rule figure_scores_baseline:
+    input:
+        scores=figure_score_runs,
+    output:
+        report(
+            FIGURE["scores_baseline"],
+            caption="../report/score_matrix.rst",
+            category="Figures",
+            subcategory="Score matrices",
+            labels={"strategy": "{strategy}", "M": "any"},
+        ),
+    wildcard_constraints:
+        strategy="|".join(BASELINE_STRATEGIES),
+    params:
+        figure="score_matrix",
+        title="{strategy}",
+        stream=list(CONFIG.objects),
+        code=CODE["figures"],
+    log:
+        log_path("figure_scores", "{strategy}"),
+    benchmark:
+        benchmark_path("figure_scores", "{strategy}")
+    threads: 1
+    resources:
+        mem_mb=1000,
+    conda:
+        "../envs/cpd.yaml"
+    script:
+        "../scripts/figures.py"
+
+
+rule figure_avg_vs_memory:
+    input:
+        **avg_vs_memory_inputs(),
+    output:
+        report(
+            FIGURE["avg_vs_memory"],
+            caption="../report/avg_vs_memory.rst",
+            category="Figures",
+            subcategory="Memory size",
+        ),
+    params:
+        figure="avg_vs_memory",
+        strategies=list(CONFIG.strategies),
+        replay=REPLAY_STRATEGIES,
+        memory_sizes=list(CONFIG.memory_sizes),
+        runs=CONFIG.runs,
+        stream=list(CONFIG.objects),
+        code=CODE["figures"],
+    log:
+        log_path("figure_avg_vs_memory", "avg_vs_memory"),
+    benchmark:
+        benchmark_path("figure_avg_vs_memory", "avg_vs_memory")
+    threads: 1
+    resources:
+        mem_mb=1000,
+    conda:
+        "../envs/cpd.yaml"
+    script:
+        "../scripts/figures.py"
+
+
+rule figure_learning_curves:
+    input:
+        curves=candidates("evaluations"),
+    output:
+        report(
+            FIGURE["learning_curves"],
+            caption="../report/learning_curves.rst",
+            category="Figures",
+            subcategory="Expert learning curves",
+            labels={"object": "{object}"},
+        ),
+    params:
+        figure="learning_curves",
+        seeds=list(CONFIG.expert_seeds),
+        code=CODE["figures"],
+    log:
+        log_path("figure_learning_curves", "{object}"),
+    benchmark:
+        benchmark_path("figure_learning_curves", "{object}")
+    threads: 1
+    resources:
+        mem_mb=1000,
+    conda:
+        "../envs/cpd.yaml"
+    script:
+        "../scripts/figures.py"

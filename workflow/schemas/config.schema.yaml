@@ -1,0 +1,152 @@
+$schema: "https://json-schema.org/draft/2020-12/schema"
+description: >-
+  Configuration of the cpd workflow: experiment metadata only (threads and
+  cluster resources live in profiles). Every section has defaults; unknown keys
+  are rejected everywhere.
+type: object
+additionalProperties: false
+properties:
+  objects:
+    description: The stream of experiences, in order; one expert per object.
+    type: array
+    minItems: 1
+    uniqueItems: true
+    items:
+      $ref: "#/$defs/object"
+    default: [cube, rect, bunny, cross, teddy]
+  expert_seeds:
+    description: PPO seeds trained per object; the best by evaluation return is selected.
+    type: array
+    minItems: 1
+    uniqueItems: true
+    items: {type: integer, minimum: 0}
+    default: [0]
+  physics:
+    description: Simulation settings shared by training, demonstrations and evaluation.
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      bullet_time_step:
+        description: PyBullet substep in seconds; one action lasts 0.01 s.
+        type: number
+        exclusiveMinimum: 0
+        maximum: 0.001
+        default: 0.0004
+      init_noise:
+        description: Scale of the initial object yaw/position perturbation (0 = deterministic).
+        type: number
+        minimum: 0
+        default: 0.0
+      reward:
+        description: "Reward variant: paper (the paper's per-step formula) or somogym (the authors' code)."
+        type: string
+        enum: [paper, somogym]
+        default: paper
+  ppo:
+    description: Expert training with stable-baselines3 PPO (MlpPolicy defaults otherwise).
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      total_timesteps:
+        description: Environment steps per expert, a multiple of n_steps * n_envs.
+        type: integer
+        minimum: 1
+        default: 100000
+      n_envs: {description: Parallel environments per job (run in one process)., type: integer, minimum: 1, default: 1}
+      n_steps: {description: Rollout length per environment., type: integer, minimum: 1, default: 2000}
+      batch_size: {description: PPO minibatch size in transitions., type: integer, minimum: 2, default: 100}
+      n_epochs: {type: integer, minimum: 1, default: 10}
+      learning_rate: {type: number, exclusiveMinimum: 0, default: 0.001}
+      gamma: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.99}
+      gae_lambda: {type: number, minimum: 0, maximum: 1, default: 0.95}
+      clip_range: {type: number, exclusiveMinimum: 0, default: 0.2}
+      ent_coef: {description: Entropy bonus., type: number, minimum: 0, default: 0.0}
+      vf_coef: {type: number, minimum: 0, default: 0.5}
+      max_grad_norm: {type: number, exclusiveMinimum: 0, default: 0.5}
+      log_std_init: {description: Initial log-std of the Gaussian policy., type: number, default: 0.0}
+      eval_every:
+        description: Evaluate every this many steps, a multiple of n_steps * n_envs.
+        type: integer
+        minimum: 1
+        default: 10000
+      eval_episodes: {description: Deterministic episodes per evaluation., type: integer, minimum: 1, default: 1}
+  demos:
+    description: Demonstrations sampled from each selected expert (stochastic actions).
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      episodes: {type: integer, minimum: 1, default: 100}
+      seed: {type: integer, minimum: 0, default: 0}
+  record:
+    description: Rerun recordings of one rollout per policy and object.
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      seed: {type: integer, minimum: 0, default: 0}
+  distill:
+    description: Supervised training of the student on each experience.
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      epochs: {description: Epochs per experience., type: integer, minimum: 1, default: 10}
+      batch_size: {description: Minibatch size in transitions., type: integer, minimum: 1, default: 100}
+      optimizer: {type: string, enum: [adadelta, adam, sgd], default: adadelta}
+      lr: {type: number, exclusiveMinimum: 0, default: 1.0}
+      loss:
+        description: Loss used by the continual strategies (the loss table uses `losses`).
+        $ref: "#/$defs/loss"
+        default: kl
+      priority:
+        description: Episode key that ReplayRP and ReplayRPR prioritise.
+        type: string
+        enum: [return, score]
+        default: return
+  strategies:
+    description: Continual strategies compared in the cpd tables.
+    type: array
+    minItems: 1
+    uniqueItems: true
+    items:
+      type: string
+      enum: [Naive, Cumulative, ReplayBR, ReplayEX, ReplayRP, ReplayRPR]
+    default: [Naive, ReplayBR, ReplayRP, ReplayRPR, ReplayEX, Cumulative]
+  memory_sizes:
+    description: Replay memory sizes M, in episodes (the buffer holds M * 100 transitions).
+    type: array
+    minItems: 1
+    uniqueItems: true
+    items: {type: integer, exclusiveMinimum: 0}
+    default: [100]
+  losses:
+    description: Distillation losses compared with Joint training (the loss table).
+    type: array
+    minItems: 1
+    uniqueItems: true
+    items:
+      $ref: "#/$defs/loss"
+    default: [mse, nll, kl]
+  runs:
+    description: Independent distillation runs (seeds 0 .. runs-1) per setting.
+    type: integer
+    minimum: 1
+    default: 1
+  eval:
+    description: Evaluation of students and experts on every object of the stream.
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      episodes: {description: Deterministic episodes per object., type: integer, minimum: 1, default: 1}
+      seed: {type: integer, minimum: 0, default: 0}
+$defs:
+  object:
+    type: string
+    enum: [bunny, cross, cube, rect, teddy]
+  loss:
+    type: string
+    enum: [mse, nll, kl, kl_exact]

@@ -1,0 +1,25 @@
+"""Choose an object's expert among its seeds; see cpd.experts.select_expert."""
+
+import shutil
+
+from cpd.experts import select_expert
+from cpd.provenance import atomic_path, log_to, make_provenance, write_json
+
+log_to(snakemake.log[0])
+seeds = snakemake.params.seeds
+object_name = snakemake.wildcards.object
+selection = select_expert(
+    object_name,
+    metas=dict(zip(seeds, snakemake.input.metas, strict=True)),
+    models=dict(zip(seeds, snakemake.input.models, strict=True)),
+)
+chosen_model = snakemake.input.models[seeds.index(selection.seed)]
+with atomic_path(snakemake.output.model) as tmp:
+    shutil.copyfile(chosen_model, tmp)
+provenance = make_provenance(
+    "select_expert",
+    {"object": object_name, "seeds": seeds},
+    snakemake.params.code,
+    inputs=[*snakemake.input.metas, *snakemake.input.models],
+)
+write_json(snakemake.output.selection, {**selection.to_dict(), "provenance": provenance.to_dict()})

@@ -1,0 +1,6 @@
+"""List the sha256 of every result; see cpd.provenance.write_manifest."""
+
+from cpd.provenance import log_to, write_manifest
+
+log_to(snakemake.log[0])
+write_manifest(snakemake.output[0], snakemake.input)
