@@ -101,6 +101,7 @@ class PhysicsConfig(_Section):
     bullet_time_step: float  # seconds per PyBullet substep
     init_noise: float
     reward: str
+    solver_iterations: int | None  # None: PyBullet's default
 
     def env_kwargs(self) -> dict[str, Any]:
         """Keyword arguments of ``gymnasium.make("cpd/InHandRotation-v0", ...)``."""
@@ -108,6 +109,7 @@ class PhysicsConfig(_Section):
             "bullet_time_step": self.bullet_time_step,
             "init_noise": self.init_noise,
             "reward": self.reward,
+            "solver_iterations": self.solver_iterations,
         }
 
 
@@ -131,6 +133,7 @@ class PPOConfig(_Section):
     vf_coef: float
     max_grad_norm: float
     log_std_init: float
+    reward_scale: float  # training reward multiplier; evaluations report unscaled returns
     eval_every: int
     eval_episodes: int
 

@@ -19,6 +19,7 @@ import csv
 import functools
 import json
 import logging
+import operator
 import pickle
 import random
 import shutil
@@ -28,6 +29,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 import torch
 from stable_baselines3 import PPO
@@ -269,12 +271,17 @@ class _ExpertCallback(BaseCallback):
         self._log_progress(time.monotonic())
 
 
-def _make_vec_env(object_name: str, physics: PhysicsConfig, n_envs: int) -> DummyVecEnv:
-    return DummyVecEnv([functools.partial(_monitored_env, object_name, physics)] * n_envs)
+def _make_vec_env(object_name: str, physics: PhysicsConfig, ppo: PPOConfig) -> DummyVecEnv:
+    factory = functools.partial(_monitored_env, object_name, physics, ppo.reward_scale)
+    return DummyVecEnv([factory] * ppo.n_envs)
 
 
-def _monitored_env(object_name: str, physics: PhysicsConfig) -> Monitor:
-    return Monitor(make_env(object_name, physics))
+def _monitored_env(object_name: str, physics: PhysicsConfig, reward_scale: float) -> gym.Env:
+    """Training env: Monitor inside, so logged episode returns stay unscaled."""
+    env = Monitor(make_env(object_name, physics))
+    if reward_scale == 1.0:
+        return env
+    return gym.wrappers.TransformReward(env, functools.partial(operator.mul, reward_scale))
 
 
 def _new_model(env: DummyVecEnv, ppo: PPOConfig, seed: int) -> PPO:
@@ -382,7 +389,7 @@ def train_expert(
     )
     checkpoints = Checkpoints(checkpoint_dir, fingerprint)
     best_path = checkpoint_dir / "best_model.zip"
-    env = _make_vec_env(object_name, physics, ppo.n_envs)
+    env = _make_vec_env(object_name, physics, ppo)
     evaluate = _Evaluator(object_name, physics, ppo.eval_episodes, seed)
     try:
         model, state = _start_or_resume(checkpoints, env, ppo, seed, best_path)

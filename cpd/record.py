@@ -291,6 +291,7 @@ def record_rollout(
     bullet_time_step: float = 0.0004,
     init_noise: float = 0.0,
     reward: str = "paper",
+    solver_iterations: int | None = None,
     seed: int = 0,
     deterministic: bool = True,
 ) -> RolloutSummary:
@@ -309,6 +310,7 @@ def record_rollout(
         bullet_time_step=bullet_time_step,
         init_noise=init_noise,
         reward=reward,
+        solver_iterations=solver_iterations,
     )
     try:
         policy, model_sha256 = _load_policy(model, env, seed, deterministic)
@@ -318,6 +320,7 @@ def record_rollout(
             "bullet_time_step": bullet_time_step,
             "init_noise": init_noise,
             "reward": reward,
+            "solver_iterations": solver_iterations,
             "seed": seed,
             "deterministic": deterministic,
         }

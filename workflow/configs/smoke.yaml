@@ -24,6 +24,7 @@ ppo:
   vf_coef: 0.5
   max_grad_norm: 0.5
   log_std_init: 0.0
+  reward_scale: 1.0
   eval_every: 100
   eval_episodes: 1
 

@@ -43,6 +43,11 @@ properties:
         type: string
         enum: [paper, somogym]
         default: paper
+      solver_iterations:
+        description: "PyBullet solver iterations; null keeps PyBullet's default (50). With bullet_time_step 0.001, 20 iterations is the fast preset (benchmarks/env_speed.py)."
+        type: [integer, "null"]
+        minimum: 1
+        default: null
   ppo:
     description: Expert training with stable-baselines3 PPO (MlpPolicy defaults otherwise).
     type: object
@@ -66,6 +71,11 @@ properties:
       vf_coef: {type: number, minimum: 0, default: 0.5}
       max_grad_norm: {type: number, exclusiveMinimum: 0, default: 0.5}
       log_std_init: {description: Initial log-std of the Gaussian policy., type: number, default: 0.0}
+      reward_scale:
+        description: "Multiplier of the training reward only (returns of ~1e3 make the value loss swamp the clipped policy gradient); evaluations, demonstrations and tables use the unscaled reward."
+        type: number
+        exclusiveMinimum: 0
+        default: 1.0
       eval_every:
         description: Evaluate every this many steps, a multiple of n_steps * n_envs.
         type: integer
