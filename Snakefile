@@ -13,9 +13,14 @@ configfile: "config.yaml"
 validate(config, "workflow/schemas/config.schema.yaml")
 
 
+report: "workflow/report/workflow.rst"
+
+
 include: "workflow/rules/common.smk"
 include: "workflow/rules/experts.smk"
 include: "workflow/rules/demos.smk"
+include: "workflow/rules/distill.smk"
+include: "workflow/rules/tables.smk"
 include: "workflow/rules/recordings.smk"
 include: "workflow/rules/manifest.smk"
 
@@ -24,4 +29,6 @@ rule all:
     default_target: True
     input:
         part1_results(),
+        cpd_results(),
+        student_recordings(),
         MANIFEST,

@@ -2,6 +2,7 @@
 # every artifact (built here only), and input functions.
 
 from cpd.config import Config
+from cpd.continual import relevant_distill_settings
 from cpd.provenance import canonical, code_hash
 
 
@@ -14,6 +15,9 @@ wildcard_constraints:
     object=r"[a-z][a-z0-9]*",
     seed=r"\d+",
     policy=r"[A-Za-z0-9-]+",
+    M=r"\d+",
+    loss=r"[a-z_]+",
+    run=r"\d+",
 
 
 # The cpd modules (relative to cpd/) that each stage executes. Their hash is a
@@ -25,12 +29,16 @@ STAGE_MODULES = {
     "demos": ["sim", "experts.py", "evaluate.py", "demos.py"],
     "record": ["sim", "record.py"],
     "manifest": ["provenance.py"],
+    "distill": ["sim", "evaluate.py", "experts.py", "demos.py", "distill", "continual.py"],
+    "evaluate_expert": ["sim", "evaluate.py", "experts.py", "continual.py"],
+    "tables": ["continual.py", "tables.py"],
+    "figures": ["continual.py", "tables.py", "figures.py"],
 }
 CODE = {stage: code_hash(modules) for stage, modules in STAGE_MODULES.items()}
 
 # The config sections, key order normalised so that reordering a YAML file
 # reruns nothing (Snakemake compares params by repr).
-SECTION = {name: canonical(config[name]) for name in ("physics", "ppo", "demos", "record")}
+SECTION = {name: canonical(config[name]) for name in ("physics", "ppo", "demos", "record", "distill", "eval")}
 
 
 EXPERT = {
@@ -84,4 +92,185 @@ def part1_results():
         *expand(list(SELECTED.values()), object=CONFIG.objects),
         *expand(DEMOS, object=CONFIG.objects),
         *expand(RECORDING, policy="expert", object=CONFIG.objects),
+    ]
+
+
+# ---- Continual distillation, tables and figures (distill.smk, tables.smk) ----
+
+# Naive and Cumulative keep no memory, so their runs live at paths without M and
+# are computed once whatever memory sizes the tables ask for; Joint likewise.
+REPLAY_STRATEGIES = ["ReplayBR", "ReplayEX", "ReplayRP", "ReplayRPR"]
+BASELINE_STRATEGIES = ["Naive", "Cumulative"]
+CPD_RUN_DIR = {
+    "replay": "results/cpd/{strategy}/M{M}/{loss}/run{run}",
+    "baseline": "results/cpd/{strategy}/{loss}/run{run}",
+    "joint": "results/cpd/Joint/{loss}/run{run}",
+}
+
+
+def cpd_run_files(run_dir):
+    """The fixed outputs of one continual run (see cpd.continual.RunFiles)."""
+    return {
+        "student": f"{run_dir}/student.zip",
+        "scores": f"{run_dir}/scores.csv",
+        "train_log": f"{run_dir}/train_log.csv",
+        "meta": f"{run_dir}/meta.json",
+    }
+
+
+def students_after(run_dir, experiences):
+    """The student saved after each experience (cpd.continual.student_after_name)."""
+    return [f"{run_dir}/student_after_{i}_{name}.zip" for i, name in enumerate(experiences)]
+
+
+CPD_RUN = {kind: cpd_run_files(run_dir) for kind, run_dir in CPD_RUN_DIR.items()}
+# The final student of each configured strategy (run 0, the tables' loss) can be
+# recorded like an expert: policy "student-{strategy}" or "student-{strategy}-M{M}".
+POLICY_MODELS.update(
+    {
+        f"student-{strategy}-M{M}": CPD_RUN["replay"]["student"].format(
+            strategy=strategy, M=M, loss=CONFIG.distill.loss, run=0
+        )
+        for strategy in CONFIG.strategies
+        if strategy in REPLAY_STRATEGIES
+        for M in CONFIG.memory_sizes
+    }
+    | {
+        f"student-{strategy}": CPD_RUN["baseline"]["student"].format(
+            strategy=strategy, loss=CONFIG.distill.loss, run=0
+        )
+        for strategy in CONFIG.strategies
+        if strategy in BASELINE_STRATEGIES
+    }
+)
+EXPERT_SCORES = {
+    "scores": "results/experts/{object}/scores.csv",
+    "meta": "results/experts/{object}/scores.json",
+}
+CPD_TABLE = {
+    "table": "results/tables/cpd_M{M}.csv",
+    "markdown": "results/tables/cpd_M{M}.md",
+    "long": "results/tables/cpd_M{M}_long.csv",
+    "metrics": "results/tables/metrics_M{M}.csv",
+    "metrics_markdown": "results/tables/metrics_M{M}.md",
+}
+LOSS_TABLE = {
+    "table": "results/tables/loss.csv",
+    "markdown": "results/tables/loss.md",
+    "long": "results/tables/loss_long.csv",
+}
+BASELINES_TABLE = {
+    "table": "results/tables/baselines.csv",
+    "markdown": "results/tables/baselines.md",
+    "long": "results/tables/baselines_long.csv",
+}
+FIGURE = {
+    "scores_replay": "results/figures/scores_{strategy}_M{M}.png",
+    "scores_baseline": "results/figures/scores_{strategy}.png",
+    "avg_vs_memory": "results/figures/avg_vs_memory.png",
+    "learning_curves": "results/figures/learning_curves_{object}.png",
+}
+
+
+def cpd_scores(strategy, memory_size, loss, run):
+    """scores.csv of one run: the one place that knows which strategies depend on M."""
+    if strategy == "Joint":
+        return CPD_RUN["joint"]["scores"].format(loss=loss, run=run)
+    if strategy in BASELINE_STRATEGIES:
+        return CPD_RUN["baseline"]["scores"].format(strategy=strategy, loss=loss, run=run)
+    return CPD_RUN["replay"]["scores"].format(strategy=strategy, M=memory_size, loss=loss, run=run)
+
+
+def score_runs(strategy, memory_size=None, loss=None):
+    """scores.csv of every run of a setting; the continual strategies' loss by default."""
+    loss = CONFIG.distill.loss if loss is None else loss
+    return [cpd_scores(strategy, memory_size, loss, run) for run in range(CONFIG.runs)]
+
+
+def expert_scores():
+    return expand(EXPERT_SCORES["scores"], object=CONFIG.objects)
+
+
+def distill_params(wildcards):
+    """The distill settings a run of this strategy depends on (so that, e.g., changing
+    the priority key reruns ReplayRP and ReplayRPR only)."""
+    return relevant_distill_settings(wildcards.strategy, SECTION["distill"])
+
+
+def cpd_table_inputs(wildcards):
+    """Per configured strategy, every run's scores at memory size M; and the experts'."""
+    return {
+        **{strategy: score_runs(strategy, wildcards.M) for strategy in CONFIG.strategies},
+        "experts": expert_scores(),
+    }
+
+
+def loss_table_inputs():
+    """Every Joint run's scores per compared loss; and the experts'."""
+    return {
+        **{loss: score_runs("Joint", loss=loss) for loss in CONFIG.losses},
+        "experts": expert_scores(),
+    }
+
+
+def baselines_table_inputs():
+    """Every run's scores of Naive and Cumulative (Table II); and the experts'."""
+    return {
+        **{strategy: score_runs(strategy) for strategy in BASELINE_STRATEGIES},
+        "experts": expert_scores(),
+    }
+
+
+def figure_score_runs(wildcards):
+    """Every run's scores of the figure's strategy (at its M, for replay strategies)."""
+    return score_runs(wildcards.strategy, wildcards.get("M"))
+
+
+def avg_vs_memory_inputs():
+    """Per configured strategy, every run's scores: replay strategies for each memory
+    size (M-major, then run), Naive and Cumulative once (the M-independent references)."""
+    return {
+        strategy: (
+            [p for m in CONFIG.memory_sizes for p in score_runs(strategy, m)]
+            if strategy in REPLAY_STRATEGIES
+            else score_runs(strategy)
+        )
+        for strategy in CONFIG.strategies
+    }
+
+
+def cpd_results():
+    """Every table and figure of the continual-distillation stage."""
+    replay = [s for s in CONFIG.strategies if s in REPLAY_STRATEGIES]
+    baselines = [s for s in CONFIG.strategies if s in BASELINE_STRATEGIES]
+    return [
+        *expand(list(CPD_TABLE.values()), M=CONFIG.memory_sizes),
+        *LOSS_TABLE.values(),
+        *BASELINES_TABLE.values(),
+        *expand(FIGURE["scores_replay"], strategy=replay, M=CONFIG.memory_sizes),
+        *expand(FIGURE["scores_baseline"], strategy=baselines),
+        *([FIGURE["avg_vs_memory"]] if replay else []),
+        *expand(FIGURE["learning_curves"], object=CONFIG.objects),
+    ]
+
+
+def student_recordings():
+    """A recording of every final student on every object of the stream."""
+    students = [name for name in POLICY_MODELS if name.startswith("student-")]
+    return expand(RECORDING, policy=students, object=CONFIG.objects)
+
+
+def cpd_run_outputs():
+    """Every file of every run the tables use, and the experts' scores (for the manifest)."""
+    replay = [s for s in CONFIG.strategies if s in REPLAY_STRATEGIES]
+    runs = range(CONFIG.runs)
+    loss = CONFIG.distill.loss
+    replay_files = [*CPD_RUN["replay"].values(), *students_after(CPD_RUN_DIR["replay"], CONFIG.objects)]
+    baseline_files = [*CPD_RUN["baseline"].values(), *students_after(CPD_RUN_DIR["baseline"], CONFIG.objects)]
+    joint_files = [*CPD_RUN["joint"].values(), *students_after(CPD_RUN_DIR["joint"], ["joint"])]
+    return [
+        *expand(replay_files, strategy=replay, M=CONFIG.memory_sizes, loss=loss, run=runs),
+        *expand(baseline_files, strategy=BASELINE_STRATEGIES, loss=loss, run=runs),
+        *expand(joint_files, loss=CONFIG.losses, run=runs),
+        *expand(list(EXPERT_SCORES.values()), object=CONFIG.objects),
     ]

@@ -4,6 +4,9 @@
 rule manifest:
     input:
         part1_results(),
+        cpd_results(),
+        student_recordings(),
+        cpd_run_outputs(),
     output:
         MANIFEST,
     params:

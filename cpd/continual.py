@@ -1,0 +1,549 @@
+"""One continual-distillation run: a stream of experiences, a student, its score matrix.
+
+``run_stream`` is the whole experiment for one (strategy, M, loss, run): a blank student
+is distilled experience after experience, and after each one it is saved and evaluated on
+every object of the stream, future ones included, giving the score matrix ``S[i, j]``
+(degrees; rows experiences, columns objects in stream order). Joint has one experience,
+all demonstrations concatenated, hence a 1 x n_objects matrix.
+
+Seeds. A run is seeded by its index ``run`` alone, never by strategy, M or loss, so that
+strategies are compared from the same initial student and on the same evaluation
+episodes (common random numbers). Every seed is a 32-bit word drawn from
+``numpy.random.SeedSequence(entropy, spawn_key=key)`` (``derive_seed``):
+
+- student weights: ``derive_seed(run, 0)``;
+- strategy RNG (which transitions enter the memory): ``derive_seed(run, 1)``;
+- trainer (minibatch order) on experience ``i``: ``derive_seed(run, 2, i)``;
+- evaluation after experience ``i``: ``derive_seed(eval.seed, 3, run, i)``, the same on
+  every object of that row, passed to ``cpd.evaluate`` which resets episode ``k`` with
+  its ``k``-th episode seed (``cpd.evaluate.episode_seeds``);
+- expert evaluation (the tables' reference row): ``derive_seed(eval.seed, 4)``.
+"""
+
+from __future__ import annotations
+
+import csv
+import logging
+import os
+import shutil
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from cpd.config import DistillConfig, EvalConfig, PhysicsConfig
+from cpd.demos import Demonstrations, load_demos
+from cpd.distill import (
+    EpochLog,
+    concatenate_experiences,
+    distill,
+    get_loss,
+    make_strategy,
+    make_student,
+)
+from cpd.evaluate import EpisodeStats, episode_seeds, evaluate_on_objects, evaluate_policy, make_env
+from cpd.experts import load_expert
+from cpd.provenance import atomic_path, make_provenance, sha256_file, write_json
+from cpd.sim import EPISODE_STEPS
+
+logger = logging.getLogger(__name__)
+
+MEMORYLESS_STRATEGIES = ("Naive", "Cumulative", "Joint")
+"""Strategies that keep no replay memory, so do not depend on the memory size M."""
+
+PRIORITISED_STRATEGIES = ("ReplayRP", "ReplayRPR")
+"""Strategies that rank episodes by ``distill.priority``; the others ignore it."""
+
+UNUSED_PRIORITY = "return"
+"""``DistillConfig.priority`` given to strategies that ignore it."""
+
+JOINT = "Joint"
+JOINT_EXPERIENCE = "joint"
+"""Name of Joint's single experience (all demonstrations concatenated)."""
+
+STUDENT_FILE = "student.zip"
+SCORES_FILE = "scores.csv"
+TRAIN_LOG_FILE = "train_log.csv"
+META_FILE = "meta.json"
+
+SCORE_INDEX_COLUMNS = ("experience", "trained_on")
+"""Leading columns of ``scores.csv``; one column per evaluated object follows (degrees)."""
+
+TRAIN_LOG_COLUMNS = (
+    "experience",
+    "trained_on",
+    "epoch",
+    "loss",
+    "samples",
+    "samples_per_s",
+    "seconds",
+)
+EXPERT_SCORE_COLUMNS = ("object", "episode", "reset_seed", "return", "score", "length")
+"""Columns of an expert's ``scores.csv``: one row per evaluation episode, score in degrees."""
+
+_STUDENT_STREAM, _STRATEGY_STREAM, _TRAINER_STREAM, _EVAL_STREAM, _EXPERT_STREAM = range(5)
+
+
+def derive_seed(entropy: int, *key: int) -> int:
+    """A 32-bit seed, independent of those of every other ``key`` for the same entropy."""
+    return int(np.random.SeedSequence(entropy, spawn_key=key).generate_state(1)[0])
+
+
+def expert_evaluation_seed(eval_seed: int) -> int:
+    """The evaluation seed of every expert (reference row of the tables)."""
+    return derive_seed(eval_seed, _EXPERT_STREAM)
+
+
+@dataclass(frozen=True)
+class RunSeeds:
+    """Every seed of one run (see the module docstring for how they derive)."""
+
+    run: int
+    student: int
+    strategy: int
+    trainer: tuple[int, ...]  # per experience
+    evaluation: tuple[int, ...]  # per experience
+
+    @classmethod
+    def derive(cls, run: int, n_experiences: int, eval_seed: int) -> RunSeeds:
+        return cls(
+            run=run,
+            student=derive_seed(run, _STUDENT_STREAM),
+            strategy=derive_seed(run, _STRATEGY_STREAM),
+            trainer=tuple(derive_seed(run, _TRAINER_STREAM, i) for i in range(n_experiences)),
+            evaluation=tuple(
+                derive_seed(eval_seed, _EVAL_STREAM, run, i) for i in range(n_experiences)
+            ),
+        )
+
+
+def student_after_name(experience: int, trained_on: str) -> str:
+    """File name of the student saved after experience ``experience`` (0-based)."""
+    return f"student_after_{experience}_{trained_on}.zip"
+
+
+@dataclass(frozen=True)
+class RunFiles:
+    """The files ``run_stream`` writes into its output directory."""
+
+    student: Path
+    scores: Path
+    train_log: Path
+    meta: Path
+    students_after: tuple[Path, ...]  # one per experience
+
+    @classmethod
+    def in_dir(cls, out_dir: str | os.PathLike[str], experiences: Sequence[str]) -> RunFiles:
+        out = Path(out_dir)
+        return cls(
+            student=out / STUDENT_FILE,
+            scores=out / SCORES_FILE,
+            train_log=out / TRAIN_LOG_FILE,
+            meta=out / META_FILE,
+            students_after=tuple(
+                out / student_after_name(i, name) for i, name in enumerate(experiences)
+            ),
+        )
+
+
+@dataclass(frozen=True)
+class EpochRecord:
+    """One row of ``train_log.csv``."""
+
+    experience: int
+    trained_on: str
+    epoch: int
+    loss: float
+    samples: int
+    samples_per_s: float
+    seconds: float
+
+
+@dataclass(frozen=True)
+class ScoreMatrix:
+    """``scores[i, j]``: degrees of the student after experience ``i`` on ``objects[j]``."""
+
+    experiences: tuple[str, ...]  # what each row trained on
+    objects: tuple[str, ...]  # evaluated objects, stream order
+    scores: np.ndarray  # (len(experiences), len(objects)) float64
+
+
+@dataclass(frozen=True)
+class RunResult:
+    """What one continual run produced; the same numbers are in ``files``."""
+
+    matrix: ScoreMatrix
+    seeds: RunSeeds
+    files: RunFiles
+    train_log: tuple[EpochRecord, ...]
+    wall_s: float
+
+    @property
+    def scores(self) -> np.ndarray:
+        return self.matrix.scores
+
+
+def check_memory_size(strategy: str, memory_size: int | None) -> None:
+    """Memoryless strategies take no M (so their results cannot depend on it), replay needs one."""
+    if strategy in MEMORYLESS_STRATEGIES:
+        if memory_size is not None:
+            raise ValueError(
+                f"strategy {strategy} keeps no memory: memory_size must be None, got {memory_size}"
+            )
+    elif memory_size is None or memory_size < 1:
+        raise ValueError(
+            f"strategy {strategy} needs a memory_size M >= 1 (episodes), got {memory_size}"
+        )
+
+
+def relevant_distill_settings(strategy: str, section: Mapping[str, Any]) -> dict[str, Any]:
+    """The keys of the ``distill`` config section that a run of ``strategy`` depends on.
+
+    ``loss`` is dropped (a run's loss is chosen per run; the section's is the default of the
+    tables) and so is ``priority`` except for ``PRIORITISED_STRATEGIES``. Passed as rule
+    params, this reruns exactly the runs a change affects.
+    """
+    dropped = {"loss"} if strategy in PRIORITISED_STRATEGIES else {"loss", "priority"}
+    return {key: value for key, value in section.items() if key not in dropped}
+
+
+def distill_config_for(strategy: str, loss: str, settings: Mapping[str, Any]) -> DistillConfig:
+    """The ``DistillConfig`` of a run from ``relevant_distill_settings`` and its loss."""
+    if strategy in PRIORITISED_STRATEGIES and "priority" not in settings:
+        raise ValueError(f"strategy {strategy} ranks episodes: settings need a 'priority' key")
+    return DistillConfig.from_dict({"priority": UNUSED_PRIORITY, **settings, "loss": loss})
+
+
+@dataclass
+class _Progress:
+    """Progress lines: per epoch with the experience's training ETA, per experience with
+    the run's ETA (experiences counted as equal shares, evaluation included)."""
+
+    label: str
+    n_experiences: int
+    epochs: int
+    start: float = field(default_factory=time.monotonic)
+
+    def epoch(self, experience: int, log: EpochLog) -> None:
+        logger.info(
+            "%s: experience %d/%d, epoch %d/%d, loss %.4g, %.0f samples/s, training ETA %.0f s",
+            self.label,
+            experience + 1,
+            self.n_experiences,
+            log.epoch,
+            self.epochs,
+            log.mean_loss,
+            log.samples_per_s,
+            (self.epochs - log.epoch) * log.seconds,
+        )
+
+    def experience(self, experience: int, scores: str) -> None:
+        elapsed = time.monotonic() - self.start
+        remaining = self.n_experiences - experience - 1
+        logger.info(
+            "%s: experience %d/%d done, scores [deg] %s; elapsed %.0f s, ETA %.0f s",
+            self.label,
+            experience + 1,
+            self.n_experiences,
+            scores,
+            elapsed,
+            elapsed / (experience + 1) * remaining,
+        )
+
+
+@dataclass(frozen=True)
+class _EpochRecorder:
+    """The trainer's ``on_epoch``: a ``train_log`` row and a progress line per epoch."""
+
+    experience: int
+    trained_on: str
+    progress: _Progress
+    records: list[EpochRecord]
+
+    def __call__(self, log: EpochLog) -> None:
+        self.records.append(
+            EpochRecord(
+                self.experience,
+                self.trained_on,
+                log.epoch,
+                log.mean_loss,
+                log.samples,
+                log.samples_per_s,
+                log.seconds,
+            )
+        )
+        self.progress.epoch(self.experience, log)
+
+
+def run_stream(
+    demo_paths: Sequence[str | os.PathLike[str]],
+    strategy: str,
+    memory_size: int | None,
+    loss: str,
+    run: int,
+    distill_cfg: DistillConfig,
+    eval_cfg: EvalConfig,
+    physics_cfg: PhysicsConfig,
+    out_dir: str | os.PathLike[str],
+    *,
+    code: str,
+) -> RunResult:
+    """Distil the demonstrations at ``demo_paths`` (stream order) into one blank student.
+
+    ``memory_size`` is M in episodes for the replay strategies and must be None for Naive,
+    Cumulative and Joint. ``distill_cfg.loss`` is ignored in favour of ``loss``. After each
+    experience ``i`` the student is written to ``student_after_{i}_{object}.zip`` and
+    evaluated with deterministic actions for ``eval_cfg.episodes`` episodes on every object;
+    at the end ``student.zip``, ``scores.csv``, ``train_log.csv`` and ``meta.json`` (with
+    provenance; ``code`` is the caller's hash of the code run) are written, each atomically.
+    """
+    check_memory_size(strategy, memory_size)
+    get_loss(loss)
+    start = time.monotonic()
+    experiences = [load_demos(path) for path in demo_paths]
+    objects = _stream_objects(experiences, demo_paths)
+    stream = (
+        [concatenate_experiences(experiences, JOINT_EXPERIENCE)]
+        if strategy == JOINT
+        else experiences
+    )
+    names = tuple(e.object_name for e in stream)
+    seeds = RunSeeds.derive(run, len(stream), eval_cfg.seed)
+    files = RunFiles.in_dir(out_dir, names)
+    continual_strategy = make_strategy(
+        strategy,
+        memory_size_episodes=memory_size,
+        episode_length=EPISODE_STEPS,
+        seed=seeds.strategy,
+        priority=distill_cfg.priority,
+    )
+    observation_space, action_space = _spaces(objects[0], physics_cfg)
+    _check_shapes(experiences, demo_paths, observation_space, action_space)
+    student = make_student(observation_space, action_space, seeds.student)
+
+    label = f"{strategy}{'' if memory_size is None else f' M{memory_size}'} {loss} run {run}"
+    progress = _Progress(label, len(stream), distill_cfg.epochs)
+    scores = np.zeros((len(stream), len(objects)), dtype=np.float64)
+    train_log: list[EpochRecord] = []
+    data_sizes: list[dict[str, int]] = []
+    for i, experience in enumerate(stream):
+        data = continual_strategy.training_data(experience)
+        data_sizes.append(
+            {
+                "current": data.current.n_transitions,
+                "memory": 0 if data.memory is None else data.memory.n_transitions,
+            }
+        )
+        distill(
+            student,
+            data,
+            loss,
+            epochs=distill_cfg.epochs,
+            batch_size=distill_cfg.batch_size,
+            optimizer=distill_cfg.optimizer,
+            lr=distill_cfg.lr,
+            seed=seeds.trainer[i],
+            on_epoch=_EpochRecorder(i, experience.object_name, progress, train_log),
+        )
+        continual_strategy.update(experience)
+        _save_model(student, files.students_after[i])
+        row = evaluate_on_objects(
+            student, objects, physics_cfg, eval_cfg.episodes, seeds.evaluation[i]
+        )
+        scores[i] = [row[name].mean_score for name in objects]
+        summary = ", ".join(
+            f"{name} {score:.1f}" for name, score in zip(objects, scores[i], strict=True)
+        )
+        progress.experience(i, summary)
+
+    matrix = ScoreMatrix(names, objects, scores)
+    with atomic_path(files.student) as tmp:
+        shutil.copyfile(files.students_after[-1], tmp)
+    write_scores(files.scores, matrix)
+    _write_rows(files.train_log, TRAIN_LOG_COLUMNS, [asdict(r) for r in train_log])
+    wall_s = time.monotonic() - start
+    provenance = make_provenance(
+        "distill",
+        {
+            "strategy": strategy,
+            "memory_size": memory_size,
+            "loss": loss,
+            "run": run,
+            "stream": list(objects),
+            "distill": relevant_distill_settings(strategy, asdict(distill_cfg)),
+            "eval": asdict(eval_cfg),
+            "physics": asdict(physics_cfg),
+        },
+        code,
+        seed=run,
+        inputs=demo_paths,
+    )
+    write_json(
+        files.meta,
+        {
+            "provenance": provenance.to_dict(),
+            "seeds": asdict(seeds),
+            "experiences": list(names),
+            "objects": list(objects),
+            "training_transitions": data_sizes,
+            "students_sha256": {p.name: sha256_file(p) for p in files.students_after},
+            "wall_s": wall_s,
+        },
+    )
+    logger.info("%s: done in %.0f s, wrote %s", label, wall_s, files.scores.parent)
+    return RunResult(matrix, seeds, files, tuple(train_log), wall_s)
+
+
+def _stream_objects(
+    experiences: Sequence[Demonstrations], demo_paths: Sequence[str | os.PathLike[str]]
+) -> tuple[str, ...]:
+    if not experiences:
+        raise ValueError("run_stream needs at least one demonstration file")
+    objects = tuple(e.object_name for e in experiences)
+    if len(set(objects)) != len(objects):
+        described = ", ".join(f"{p} ({o})" for p, o in zip(demo_paths, objects, strict=True))
+        raise ValueError(f"each object may appear once in a stream, got {described}")
+    return objects
+
+
+def _spaces(object_name: str, physics: PhysicsConfig) -> tuple[gym.spaces.Box, gym.spaces.Box]:
+    """The task's spaces (the same for every object: the one-hot spans the whole catalog)."""
+    env = make_env(object_name, physics)
+    try:
+        return env.observation_space, env.action_space
+    finally:
+        env.close()
+
+
+def _check_shapes(
+    experiences: Sequence[Demonstrations],
+    demo_paths: Sequence[str | os.PathLike[str]],
+    observation_space: gym.spaces.Box,
+    action_space: gym.spaces.Box,
+) -> None:
+    for path, experience in zip(demo_paths, experiences, strict=True):
+        obs_dim, act_dim = experience.obs.shape[1], experience.actions.shape[1]
+        if (obs_dim,) != observation_space.shape or (act_dim,) != action_space.shape:
+            raise ValueError(
+                f"{path}: observations of size {obs_dim} and actions of size {act_dim}, "
+                f"the simulator has {observation_space.shape} and {action_space.shape}; "
+                "resample the demonstrations with the current simulator"
+            )
+
+
+def _save_model(model: object, path: Path) -> None:
+    """Save an SB3 model atomically where ``PPO.load(path)`` reads it."""
+    with atomic_path(path) as tmp, open(tmp, "wb") as handle:
+        model.save(handle)  # type: ignore[attr-defined]
+
+
+def _format_score(value: float) -> str:
+    """The shortest text that reads back as the same float (-0.0 written as 0.0)."""
+    return repr(float(value) + 0.0)
+
+
+def _write_rows(path: Path, columns: Sequence[str], rows: Sequence[dict[str, object]]) -> None:
+    with atomic_path(path) as tmp, open(tmp, "w", newline="") as handle:
+        writer = csv.DictWriter(handle, fieldnames=columns, lineterminator="\n")
+        writer.writeheader()
+        writer.writerows(rows)
+
+
+def write_scores(path: str | os.PathLike[str], matrix: ScoreMatrix) -> None:
+    """Write the score matrix as CSV (``SCORE_INDEX_COLUMNS`` then objects), atomically.
+
+    Scores are written exactly (shortest round-trip text), so equal matrices give
+    byte-identical files.
+    """
+    rows = [
+        {
+            "experience": i,
+            "trained_on": name,
+            **{
+                obj: _format_score(s)
+                for obj, s in zip(matrix.objects, matrix.scores[i], strict=True)
+            },
+        }
+        for i, name in enumerate(matrix.experiences)
+    ]
+    _write_rows(Path(path), [*SCORE_INDEX_COLUMNS, *matrix.objects], rows)
+
+
+def read_scores(path: str | os.PathLike[str]) -> ScoreMatrix:
+    """Read a ``scores.csv`` written by ``write_scores``."""
+    with open(path, newline="") as handle:
+        reader = csv.DictReader(handle)
+        columns = reader.fieldnames or []
+        if tuple(columns[:2]) != SCORE_INDEX_COLUMNS or len(columns) < 3:
+            raise ValueError(
+                f"{path}: columns {columns}, expected {list(SCORE_INDEX_COLUMNS)} then objects"
+            )
+        rows = list(reader)
+    objects = tuple(columns[2:])
+    scores = np.array([[float(row[obj]) for obj in objects] for row in rows], dtype=np.float64)
+    return ScoreMatrix(
+        tuple(row["trained_on"] for row in rows), objects, scores.reshape(len(rows), len(objects))
+    )
+
+
+def read_stream_scores(
+    path: str | os.PathLike[str], stream: Sequence[str], joint: bool = False
+) -> np.ndarray:
+    """The score matrix at ``path``, checked against the stream it must belong to.
+
+    A continual run has one row per object of ``stream``, a Joint run (``joint``) one row;
+    columns are ``stream`` in order. Raises naming the file otherwise (e.g. results of an
+    older config).
+    """
+    matrix = read_scores(path)
+    expected_rows = (JOINT_EXPERIENCE,) if joint else tuple(stream)
+    if matrix.objects != tuple(stream) or matrix.experiences != expected_rows:
+        raise ValueError(
+            f"{path}: rows {list(matrix.experiences)} x columns {list(matrix.objects)}, "
+            f"expected {list(expected_rows)} x {list(stream)}; rerun it with this config"
+        )
+    return matrix.scores
+
+
+def evaluate_expert(
+    model_path: str | os.PathLike[str],
+    object_name: str,
+    episodes: int,
+    seed: int,
+    physics: PhysicsConfig,
+) -> EpisodeStats:
+    """An expert's deterministic rollouts on its own object, as students are evaluated."""
+    model = load_expert(Path(model_path))
+    return evaluate_policy(model, object_name, physics, episodes, seed)
+
+
+def write_expert_scores(
+    path: str | os.PathLike[str], object_name: str, stats: EpisodeStats, seed: int
+) -> None:
+    """Per-episode expert results as CSV (``EXPERT_SCORE_COLUMNS``), written atomically."""
+    reset_seeds = episode_seeds(seed, int(stats.scores.shape[0]))
+    rows = [
+        {
+            "object": object_name,
+            "episode": k,
+            "reset_seed": reset_seeds[k],
+            "return": _format_score(stats.returns[k]),
+            "score": _format_score(stats.scores[k]),
+            "length": int(stats.lengths[k]),
+        }
+        for k in range(stats.scores.shape[0])
+    ]
+    _write_rows(Path(path), EXPERT_SCORE_COLUMNS, rows)
+
+
+def read_expert_score(path: str | os.PathLike[str]) -> float:
+    """Mean score (degrees) in an expert's ``scores.csv``."""
+    with open(path, newline="") as handle:
+        scores = [float(row["score"]) for row in csv.DictReader(handle)]
+    if not scores:
+        raise ValueError(f"{path}: no evaluation episode")
+    return float(np.mean(scores))
