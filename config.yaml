@@ -1,21 +1,25 @@
 # Default scale: a 2-core laptop, `snakemake -j2 results/tables/cpd_M100.csv` in
-# about 3 hours. Every key is documented (with its default) in
+# under 3 hours. Every key is documented (with its default) in
 # workflow/schemas/config.schema.yaml.
 #
-# The PPO budget is provisional: at the ~85 PPO steps/s measured per core on the
-# first simulator (cube; teddy is slower), 2 seeds x 5 objects x 80k steps take
-# about 1.3 h of the 3 h on 2 cores. Re-measure when the simulator changes.
+# Physics opts into the fast preset (substep 0.001 s, 20 solver iterations): 3.1x
+# faster than the reference 0.0004 s, with the open-loop constant-grip scores of
+# every object within 7% of it (benchmarks/env_speed.py). The speed buys PPO
+# steps: 200k per expert; the training reward is scaled by 0.01 so the value loss
+# does not swamp the clipped policy gradient. 1000 demonstration episodes per
+# expert, as in the paper, so M = 100 is 10% of one demonstration.
 
 objects: [cube, rect, bunny, cross, teddy]
 expert_seeds: [0, 1]
 
 physics:
-  bullet_time_step: 0.0004
-  init_noise: 0.0
+  bullet_time_step: 0.001
+  solver_iterations: 20
+  init_noise: 0.02
   reward: paper
 
 ppo:
-  total_timesteps: 80000
+  total_timesteps: 200000
   n_envs: 1
   n_steps: 2000
   batch_size: 100
@@ -29,11 +33,11 @@ ppo:
   max_grad_norm: 0.5
   log_std_init: 0.0
   reward_scale: 0.01
-  eval_every: 10000
-  eval_episodes: 1
+  eval_every: 20000
+  eval_episodes: 3
 
 demos:
-  episodes: 100
+  episodes: 1000
   seed: 0
 
 record:
@@ -50,8 +54,8 @@ distill:
 strategies: [Naive, ReplayBR, ReplayRP, ReplayRPR, ReplayEX, Cumulative]
 memory_sizes: [100]
 losses: [mse, nll, kl]
-runs: 1
+runs: 3
 
 eval:
-  episodes: 1
+  episodes: 5
   seed: 0

@@ -31,16 +31,20 @@ def tiny_config(**overrides: Mapping[str, Any]) -> Config:
     return Config.from_dict(validate_config(data))
 
 
-@pytest.fixture
-def workflow_copy(tmp_path: Path) -> Path:
-    """The Snakefile, config and workflow/ copied into an empty directory (no results)."""
+def copy_workflow(directory: Path) -> Path:
+    """The Snakefile, config and workflow/ copied into ``directory`` (no results)."""
     for name in WORKFLOW_FILES:
         source = REPO / name
         if source.is_dir():
-            shutil.copytree(source, tmp_path / name, ignore=shutil.ignore_patterns("__pycache__"))
+            shutil.copytree(source, directory / name, ignore=shutil.ignore_patterns("__pycache__"))
         else:
-            shutil.copy2(source, tmp_path / name)
-    return tmp_path
+            shutil.copy2(source, directory / name)
+    return directory
+
+
+@pytest.fixture
+def workflow_copy(tmp_path: Path) -> Path:
+    return copy_workflow(tmp_path)
 
 
 def snakemake(directory: Path, *args: str, timeout: float = 120) -> subprocess.CompletedProcess:

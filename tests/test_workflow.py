@@ -10,7 +10,7 @@ import time
 from pathlib import Path
 
 import pytest
-from conftest import REPO, snakemake
+from conftest import REPO, copy_workflow, snakemake
 
 from cpd.config import load_config
 from cpd.demos import load_demos, read_provenance
@@ -48,8 +48,12 @@ def test_default_target_dry_run(workflow_copy: Path) -> None:
     objects, seeds = len(config["objects"]), len(config["expert_seeds"])
     counts = job_counts(result.stdout)
     assert counts["train_expert"] == objects * seeds
-    for rule in ("select_expert", "sample_demos", "record_rollout"):
+    for rule in ("select_expert", "sample_demos", "evaluate_expert"):
         assert counts[rule] == objects
+    memory_sizes = len(config["memory_sizes"])
+    students = sum(memory_sizes if s.startswith("Replay") else 1 for s in config["strategies"])
+    assert counts["record_rollout"] == objects * (1 + students)  # every expert and final student
+    assert counts["table_cpd"] == memory_sizes
     assert counts["manifest"] == 1
 
 
@@ -60,19 +64,28 @@ def test_slurm_profile_dry_run_places_jobs(workflow_copy: Path) -> None:
     assert "runtime=2880" in result.stdout
 
 
-def part1_outputs(directory: Path) -> list[Path]:
+def result_files(directory: Path) -> list[Path]:
     return sorted(p for p in (directory / "results").rglob("*") if p.is_file())
 
 
-@pytest.mark.slow
-def test_smoke_chain_end_to_end(workflow_copy: Path) -> None:
-    """Experts -> selection -> demos -> recordings -> manifest, then what reruns after a change."""
-    result = snakemake(workflow_copy, "-j2", MANIFEST, "--configfile", SMOKE, timeout=900)
-    assert result.returncode == 0, result.stdout[-5000:]
-    results = workflow_copy / "results"
-    config = load_config(workflow_copy / SMOKE)
-    assert not list(results.glob("experts/*/*.ckpt"))
+TABLE = "results/tables/cpd_M100.csv"
+UPSTREAM = {"train_expert", "select_expert", "sample_demos", "evaluate_expert"}
 
+
+@pytest.fixture(scope="module")
+def smoke_tree(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A workflow copy on which the smoke config has built every result."""
+    directory = copy_workflow(tmp_path_factory.mktemp("smoke"))
+    result = snakemake(directory, "-j2", MANIFEST, "--configfile", SMOKE, timeout=1500)
+    assert result.returncode == 0, result.stdout[-5000:]
+    return directory
+
+
+@pytest.mark.slow
+def test_smoke_builds_every_result_with_provenance(smoke_tree: Path) -> None:
+    results = smoke_tree / "results"
+    config = load_config(smoke_tree / SMOKE)
+    assert not list(results.glob("experts/*/*.ckpt"))
     for name in config["objects"]:
         selection = json.loads((results / "experts" / name / "selected.json").read_text())
         assert selection["seed"] in config["expert_seeds"]
@@ -85,44 +98,73 @@ def test_smoke_chain_end_to_end(workflow_copy: Path) -> None:
         assert provenance["expert_model_sha256"] == sha256_file(model)
         assert provenance["seed"] == config["demos"]["seed"]
         assert {"config_hash", "code_hash", "versions"} <= set(provenance)
-        recording = results / "recordings" / f"expert_{name}.rrd"
-        assert recording.stat().st_size > 0
+    recordings = sorted((results / "recordings").glob("*.rrd"))
+    assert {p.name for p in recordings} >= {"expert_cube.rrd", "student-Naive_cube.rrd"}
+    for recording in recordings[:2]:
         verify = subprocess.run([RERUN, "rrd", "verify", str(recording)], check=False)
         assert verify.returncode == 0
 
-    manifest = json.loads((results / "manifest.json").read_text())["files"]
-    made = [p for p in part1_outputs(workflow_copy) if p.name != "manifest.json"]
-    assert sorted(manifest) == sorted(str(p.relative_to(workflow_copy)) for p in made)
-    for path, entry in manifest.items():
-        assert entry["sha256"] == sha256_file(workflow_copy / path)
+    table = (smoke_tree / TABLE).read_text().splitlines()
+    assert table[0].split(",") == ["experience", *config["strategies"]]
+    assert [row.split(",")[0] for row in table[1:]] == [*config["objects"], "Avg"]
 
+    manifest = json.loads((results / "manifest.json").read_text())["files"]
+    made = [p for p in result_files(smoke_tree) if p.name != "manifest.json"]
+    assert sorted(manifest) == sorted(str(p.relative_to(smoke_tree)) for p in made)
+    for path, entry in manifest.items():
+        assert entry["sha256"] == sha256_file(smoke_tree / path)
+
+
+@pytest.mark.slow
+def test_smoke_reruns_only_what_changed(smoke_tree: Path) -> None:
     start = time.monotonic()
-    result = snakemake(workflow_copy, "-n", MANIFEST, "--configfile", SMOKE)
+    result = snakemake(smoke_tree, "-n", MANIFEST, "--configfile", SMOKE)
     assert "Nothing to be done" in result.stdout, result.stdout
     assert time.monotonic() - start < 30
 
-    # A distillation setting, and reordered keys, rerun none of these jobs.
-    changed = load_config(workflow_copy / SMOKE)
-    changed["distill"]["epochs"] += 1
+    # Reordered keys rerun nothing.
+    changed = load_config(smoke_tree / SMOKE)
     changed["ppo"] = dict(reversed(changed["ppo"].items()))
-    (workflow_copy / "changed.yaml").write_text(json.dumps(changed))
-    result = snakemake(workflow_copy, "-n", MANIFEST, "--configfile", "changed.yaml")
+    (smoke_tree / "changed.yaml").write_text(json.dumps(changed))
+    result = snakemake(smoke_tree, "-n", MANIFEST, "--configfile", "changed.yaml")
     assert "Nothing to be done" in result.stdout, result.stdout
 
-    # More demo episodes rerun demos (and the manifest), but no expert.
-    changed["demos"]["episodes"] += 1
-    (workflow_copy / "changed.yaml").write_text(json.dumps(changed))
-    result = snakemake(workflow_copy, "-n", MANIFEST, "--configfile", "changed.yaml")
+    # A distillation setting reruns distillation and what follows, no expert or demo.
+    changed["distill"]["epochs"] += 1
+    (smoke_tree / "changed.yaml").write_text(json.dumps(changed))
+    result = snakemake(smoke_tree, "-n", MANIFEST, "--configfile", "changed.yaml")
     counts = job_counts(result.stdout)
-    assert counts == {"sample_demos": 2, "manifest": 1}, result.stdout
+    assert counts["distill_replay"] == 4 and not UPSTREAM & set(counts), counts
+
+    # More demo episodes rerun demos and distillation, but no expert.
+    changed["demos"]["episodes"] += 1
+    (smoke_tree / "changed.yaml").write_text(json.dumps(changed))
+    result = snakemake(smoke_tree, "-n", MANIFEST, "--configfile", "changed.yaml")
+    counts = job_counts(result.stdout)
+    assert counts["sample_demos"] == 2 and "train_expert" not in counts, counts
 
     # A PPO setting reruns every expert and everything downstream.
     changed["ppo"]["learning_rate"] = 3e-4
-    (workflow_copy / "changed.yaml").write_text(json.dumps(changed))
+    (smoke_tree / "changed.yaml").write_text(json.dumps(changed))
     counts = job_counts(
-        snakemake(workflow_copy, "-n", MANIFEST, "--configfile", "changed.yaml").stdout
+        snakemake(smoke_tree, "-n", MANIFEST, "--configfile", "changed.yaml").stdout
     )
-    assert counts["train_expert"] == 4 and counts["record_rollout"] == 2
+    assert counts["train_expert"] == 4 and counts["table_cpd"] == 1, counts
+
+
+@pytest.mark.slow
+def test_smoke_table_is_byte_identical_when_rebuilt_from_scratch(
+    smoke_tree: Path, tmp_path: Path
+) -> None:
+    """Same config and seeds: a fresh tree gives the same demonstrations and tables."""
+    fresh = copy_workflow(tmp_path)
+    result = snakemake(fresh, "-j2", TABLE, "--configfile", SMOKE, timeout=1500)
+    assert result.returncode == 0, result.stdout[-5000:]
+    assert (fresh / TABLE).read_bytes() == (smoke_tree / TABLE).read_bytes()
+    for name in load_config(smoke_tree / SMOKE)["objects"]:
+        first = load_demos(smoke_tree / "results" / "demos" / f"{name}.h5")
+        again = load_demos(fresh / "results" / "demos" / f"{name}.h5")
+        assert (first.obs == again.obs).all() and (first.actions == again.actions).all()
 
 
 def test_readme_front_door_matches_ci() -> None:

@@ -6,7 +6,8 @@ objects: [cube, rect]
 expert_seeds: [0, 1]
 
 physics:
-  bullet_time_step: 0.0004
+  bullet_time_step: 0.001
+  solver_iterations: 20
   init_noise: 0.0
   reward: paper
 
