@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import logging
 import os
-import secrets
 import time
 from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager
@@ -38,6 +37,8 @@ from stable_baselines3.common.distributions import (
     SquashedDiagGaussianDistribution,
 )
 from stable_baselines3.common.policies import ActorCriticPolicy
+
+from cpd.provenance import atomic_path
 
 logger = logging.getLogger(__name__)
 
@@ -256,7 +257,7 @@ def write_demos(
     }
     bounds = np.concatenate([[0], np.cumsum(lengths)])
     episode_seeds = seed + np.arange(demos.n_episodes, dtype=np.int64)
-    with _atomic_path(Path(path)) as tmp_path, h5py.File(tmp_path, "x") as f:
+    with atomic_path(path) as tmp_path, h5py.File(tmp_path, "w") as f:
         for key, value in provenance.items():
             f.attrs[key] = value
         f.attrs["format_version"] = FORMAT_VERSION
@@ -311,21 +312,6 @@ def _check_demos(demos: Demonstrations) -> None:
             f"demos.episode must be sorted and cover every episode in [0, {n_ep}) "
             "with at least one transition each"
         )
-
-
-@contextmanager
-def _atomic_path(path: Path) -> Iterator[Path]:
-    """Yield an unused temporary path beside ``path``; rename it onto ``path`` on success.
-
-    On any exception the temporary file is removed and ``path`` is left untouched.
-    """
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp_path = path.with_name(f".{path.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp")
-    try:
-        yield tmp_path
-        os.replace(tmp_path, path)
-    finally:
-        tmp_path.unlink(missing_ok=True)
 
 
 def load_demos(path: str | os.PathLike[str]) -> Demonstrations:

@@ -9,14 +9,14 @@ from __future__ import annotations
 
 import os
 from collections.abc import Mapping, Sequence
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from cpd.tables import STRATEGIES, atomic_output, summarize_runs
+from cpd.provenance import atomic_path
+from cpd.tables import STRATEGIES, summarize_runs
 
 DPI = 100
 CURVE_COLUMNS = ("steps", "return", "score")
@@ -133,5 +133,5 @@ def _ordered(names: Mapping[str, object]) -> list[str]:
 
 
 def _save(fig: Figure, path: str | os.PathLike[str]) -> None:
-    with atomic_output(Path(path)) as tmp_path:
+    with atomic_path(path) as tmp_path:
         fig.savefig(tmp_path, format="png", dpi=DPI)

@@ -10,14 +10,13 @@ number of runs.
 from __future__ import annotations
 
 import os
-import secrets
-from collections.abc import Iterator, Mapping, Sequence
-from contextlib import contextmanager
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
+
+from cpd.provenance import atomic_path
 
 STRATEGIES = ("Naive", "ReplayBR", "ReplayRP", "ReplayRPR", "ReplayEX", "Cumulative")
 """Strategy names in the column order of the paper's Table III."""
@@ -269,7 +268,7 @@ def write_csv(table: pd.DataFrame, path: str | os.PathLike[str], decimals: int =
 
     Identical tables give byte-identical files (no index, ``\\n`` line ends, -0 as 0).
     """
-    with atomic_output(Path(path)) as tmp_path:
+    with atomic_path(path) as tmp_path:
         _rounded(table, decimals).to_csv(
             tmp_path, index=False, float_format=f"%.{decimals}f", lineterminator="\n"
         )
@@ -279,24 +278,8 @@ def write_markdown(
     table: pd.DataFrame, path: str | os.PathLike[str], decimals: int = DECIMALS
 ) -> None:
     """Write ``to_markdown(table)`` to ``path``, atomically."""
-    with atomic_output(Path(path)) as tmp_path:
+    with atomic_path(path) as tmp_path:
         tmp_path.write_text(to_markdown(table, decimals), encoding="utf-8")
-
-
-@contextmanager
-def atomic_output(path: Path) -> Iterator[Path]:
-    """Yield an unused temporary path beside ``path``; rename it onto ``path`` on success.
-
-    On any exception the temporary file is removed and ``path`` is left untouched,
-    so a reader (or Snakemake) never sees a partial result.
-    """
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp_path = path.with_name(f".{path.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp")
-    try:
-        yield tmp_path
-        os.replace(tmp_path, path)
-    finally:
-        tmp_path.unlink(missing_ok=True)
 
 
 def _matrix(scores: np.ndarray) -> np.ndarray:

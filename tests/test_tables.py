@@ -181,14 +181,6 @@ def test_markdown(tmp_path: Path, scores: dict[str, list[np.ndarray]]) -> None:
     assert lines[-1] == "| Avg | 56.67 | 136.67 | 132.22 |"
 
 
-def test_failed_write_leaves_nothing(tmp_path: Path) -> None:
-    path = tmp_path / "t.csv"
-    with pytest.raises(RuntimeError), tables.atomic_output(path) as tmp:
-        tmp.write_text("partial")
-        raise RuntimeError("interrupted")
-    assert list(tmp_path.iterdir()) == []
-
-
 def _assert_png(path: Path) -> bytes:
     content = path.read_bytes()
     assert content.startswith(b"\x89PNG\r\n\x1a\n")
