@@ -6,8 +6,8 @@
 # faster than the reference 0.0004 s, with the open-loop constant-grip scores of
 # every object within 7% of it (benchmarks/env_speed.py). The speed buys PPO
 # steps: 200k per expert; the training reward is scaled by 0.01 so the value loss
-# does not swamp the clipped policy gradient. 1000 demonstration episodes per
-# expert, as in the paper, so M = 100 is 10% of one demonstration.
+# does not swamp the clipped policy gradient. 500 demonstration episodes per
+# expert (the paper: 1000), so M = 100 is 20% of one demonstration.
 
 objects: [cube, rect, bunny, cross, teddy]
 expert_seeds: [0, 1]
@@ -37,7 +37,7 @@ ppo:
   eval_episodes: 3
 
 demos:
-  episodes: 1000
+  episodes: 500
   seed: 0
 
 record:
