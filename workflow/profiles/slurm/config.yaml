@@ -39,3 +39,17 @@ set-resources:
   manifest:
     runtime: 30
     mem_mb: 1000
+  evaluate_expert:
+    runtime: 30
+    mem_mb: 2000
+  # 5 x 1000 demonstration episodes (500k transitions, ~0.5 GB of observations):
+  # Cumulative and Joint hold all of them; evaluation after every experience.
+  distill_replay:
+    runtime: 720
+    mem_mb: 8000
+  distill_baseline:
+    runtime: 720
+    mem_mb: 8000
+  distill_joint:
+    runtime: 480
+    mem_mb: 8000
