@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 from pathlib import Path
 
 import pytest
@@ -100,3 +101,12 @@ def test_manifest_lists_sha256_of_every_file(tmp_path: Path) -> None:
     entries = json.loads((tmp_path / "manifest.json").read_text())["files"]
     assert list(entries) == sorted(str(f) for f in files)
     assert entries[str(files[0])] == {"sha256": sha256_file(files[0]), "bytes": 1}
+
+
+def test_atomic_path_gives_results_the_umask_mode(tmp_path: Path) -> None:
+    target = tmp_path / "result.csv"
+    with atomic_path(target) as tmp:
+        tmp.write_text("a,b\n")
+    mask = os.umask(0)
+    os.umask(mask)
+    assert target.stat().st_mode & 0o777 == 0o666 & ~mask
