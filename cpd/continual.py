@@ -547,3 +547,21 @@ def read_expert_score(path: str | os.PathLike[str]) -> float:
     if not scores:
         raise ValueError(f"{path}: no evaluation episode")
     return float(np.mean(scores))
+
+
+def read_score_runs(
+    paths: Mapping[str, Sequence[str | os.PathLike[str]]],
+    stream: Sequence[str],
+    joint: bool = False,
+) -> dict[str, list[np.ndarray]]:
+    """Every run's score matrix per key (strategy or loss), as the table builders take them."""
+    return {
+        key: [read_stream_scores(p, stream, joint) for p in runs] for key, runs in paths.items()
+    }
+
+
+def read_expert_scores(
+    stream: Sequence[str], paths: Sequence[str | os.PathLike[str]]
+) -> dict[str, float]:
+    """The experts' mean scores (degrees) by object; ``paths`` in stream order."""
+    return {name: read_expert_score(path) for name, path in zip(stream, paths, strict=True)}

@@ -1,20 +1,14 @@
 """Table III for one memory size, its long form and the continual-learning metrics;
 see cpd.tables.cpd_table and cpd.tables.metrics_table."""
 
-from cpd.continual import read_expert_score, read_stream_scores
+from cpd.continual import read_expert_scores, read_score_runs
 from cpd.provenance import log_to
 from cpd.tables import cpd_table, cpd_table_long, metrics_table, write_csv, write_markdown
 
 log_to(snakemake.log[0])
 stream = snakemake.params.stream
-scores = {
-    strategy: [read_stream_scores(path, stream) for path in snakemake.input[strategy]]
-    for strategy in snakemake.params.strategies
-}
-experts = {
-    name: read_expert_score(path)
-    for name, path in zip(stream, snakemake.input.experts, strict=True)
-}
+scores = read_score_runs({s: snakemake.input[s] for s in snakemake.params.strategies}, stream)
+experts = read_expert_scores(stream, snakemake.input.experts)
 output = snakemake.output
 table = cpd_table(scores, stream)
 write_csv(table, output.table)
