@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import pathlib
 import subprocess
 import sys
 
@@ -141,15 +142,29 @@ def test_interleaved_envs_match_a_separate_process() -> None:
     np.testing.assert_array_equal(obs_b, np.array(other["teddy"], dtype=np.float32))
 
 
-def test_restored_reset_equals_freshly_settled_scene() -> None:
-    actions = random_actions(40, seed=5)
-    env = make("rect")
-    first, first_score = rollout(env, actions)  # settles the scene
-    second, second_score = rollout(env, actions)  # restores the snapshot
-    fresh, fresh_score = rollout(make("rect"), actions)
-    np.testing.assert_array_equal(first, second)
-    np.testing.assert_array_equal(first, fresh)
-    assert first_score == second_score == fresh_score
+@pytest.mark.parametrize("name", cpd.sim.OBJECT_NAMES)
+def test_rollout_does_not_depend_on_earlier_episodes(name: str) -> None:
+    """A fresh env equals one that ran random episodes with other seeds, at every step."""
+    held = np.repeat(np.array([[-0.5, 0.3] * 4], dtype=np.float32), 100, axis=0)
+    fresh_env = make(name, init_noise=0.02)
+    fresh, fresh_score = rollout(fresh_env, held, seed=4)
+    fresh_env.close()
+    used = make(name, init_noise=0.02)
+    for seed in (11, 12, 13):
+        rollout(used, random_actions(60, seed=seed), seed=seed)
+    again, again_score = rollout(used, held, seed=4)
+    used.close()
+    np.testing.assert_array_equal(fresh, again)
+    assert fresh_score == again_score
+
+
+def test_closing_removes_the_scene_files() -> None:
+    env = make("teddy")
+    env.reset(seed=0)
+    directory = pathlib.Path(env.unwrapped.scene._files.directory)
+    assert any(directory.iterdir())  # URDFs and the settled snapshot
+    env.close()
+    assert not directory.exists()
 
 
 @pytest.mark.parametrize("name", cpd.sim.OBJECT_NAMES)
@@ -215,8 +230,6 @@ def test_constant_grip_and_turn_rotates_the_cube() -> None:
 
 
 def test_package_directory_stays_untouched(tmp_path) -> None:
-    import pathlib
-
     package = pathlib.Path(cpd.sim.__file__).parent
     before = sorted(path.name for path in package.iterdir())
     make("bunny").reset(seed=0)

@@ -2,8 +2,10 @@
 
 One action (8 axis torques in [-1, 1], scaled by 65) is held for 0.01 s of
 physics, during which the applied torque ramps toward its target at 130/s.
-Resets restore an in-memory snapshot of the settled scene instead of repeating
-the 0.5 s settling physics; the optional start-pose noise is applied after
+The scene settles for 0.5 s once per environment and is snapshotted; every
+reset, the first included, rebuilds the world and restores that snapshot, so an
+episode depends only on (object, physics settings, reset seed, actions), never
+on the episodes before it. The optional start-pose noise is applied after
 restoring, drawn from the reset seed.
 """
 
@@ -88,7 +90,7 @@ class InHandRotationEnv(gym.Env):
         self._one_hot[OBJECT_NAMES.index(object)] = 1.0
         # Ramp limit per substep, cumulative within one action: rate * dt * (j + 1).
         self._ramp = (TORQUE_RATE * bullet_time_step) * np.arange(1, self.n_substeps + 1)[:, None]
-        self._settled_state: int | None = None
+        self._settled = False
         self._settled_links: tuple[np.ndarray, np.ndarray] | None = None
         self._torque = np.zeros(2 * N_FINGERS)
         self._start = self._pose = ObjectPose(np.array(OBJECT_SPAWN), np.zeros(3))
@@ -108,10 +110,11 @@ class InHandRotationEnv(gym.Env):
         zero = np.zeros(2 * N_FINGERS)
         for _ in range(round(SETTLE_TIME / ACTION_TIME)):
             self._apply(zero)
-        self._settled_state = self.scene.save()
-        # restoreState leaves PyBullet's cached link frames stale until the next
-        # step, so the reset observation reuses the links read right after settling.
+        self.scene.snapshot()
+        # Restored link frames stay stale until the next step, so the reset
+        # observation reuses the links read right after settling.
         self._settled_links = self.scene.finger_links()
+        self._settled = True
 
     # -- gymnasium API --------------------------------------------------------------
 
@@ -119,10 +122,9 @@ class InHandRotationEnv(gym.Env):
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
         super().reset(seed=seed)
-        if self._settled_state is None:
+        if not self._settled:
             self._settle()
-        else:
-            self.scene.restore(self._settled_state)
+        self.scene.restore()
         self._torque = np.zeros(2 * N_FINGERS)
         start = ObjectPose(np.array(OBJECT_SPAWN), np.zeros(3))
         if self.init_noise > 0:
@@ -141,7 +143,7 @@ class InHandRotationEnv(gym.Env):
         return self._observation(self._settled_links), {"score": 0.0}
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        if self._settled_state is None:
+        if not self._settled:
             raise RuntimeError("call reset() before step()")
         action = self._check_action(action)
         self._apply(action)

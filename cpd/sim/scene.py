@@ -10,8 +10,10 @@ from __future__ import annotations
 
 import contextlib
 import os
+import shutil
 import sys
 import tempfile
+import weakref
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 
@@ -68,18 +70,30 @@ def _silenced_stdout() -> Iterator[None]:
         os.close(saved)
 
 
-def _load_urdf_text(client: int, text: str, **kwargs: object) -> int:
-    """Load URDF text through a private temporary file, removed right after.
+class _UrdfFiles:
+    """The scene's URDF texts as files in one private temporary directory.
 
-    PyBullet only loads URDF from files; a per-call temporary directory means
-    concurrent processes never share, overwrite or delete each other's files.
+    PyBullet only loads URDF from files. The files are written once per scene
+    (every reset rebuilds the world from them) into a directory no other
+    process shares, removed when the scene closes or is garbage-collected, so
+    nothing is left in ``/tmp`` and nothing is written into the package.
     """
-    with tempfile.TemporaryDirectory(prefix="cpd-sim-") as tmp:
-        path = os.path.join(tmp, "body.urdf")
-        with open(path, "w", encoding="utf-8") as handle:
-            handle.write(text)
-        with _silenced_stdout():
-            return p.loadURDF(path, physicsClientId=client, **kwargs)
+
+    def __init__(self, texts: dict[str, str]) -> None:
+        self.directory = tempfile.mkdtemp(prefix="cpd-sim-")
+        self._cleanup = weakref.finalize(self, shutil.rmtree, self.directory, True)
+        self.paths: dict[str, str] = {}
+        for name, text in texts.items():
+            path = os.path.join(self.directory, f"{name}.urdf")
+            with open(path, "w", encoding="utf-8") as handle:
+                handle.write(text)
+            self.paths[name] = path
+
+    def file(self, name: str) -> str:
+        return os.path.join(self.directory, name)
+
+    def remove(self) -> None:
+        self._cleanup()
 
 
 @dataclass(frozen=True)
@@ -91,7 +105,15 @@ class ObjectPose:
 
 
 class Scene:
-    """One physics client holding the hand and one object (or none: free space)."""
+    """One physics client holding the hand and one object (or none: free space).
+
+    ``snapshot`` saves the whole simulation state; ``restore`` rebuilds the
+    world from scratch (``resetSimulation``, then the bodies in their load
+    order) before restoring it. Restoring into the living world would keep the
+    solver's contact manifolds and broadphase pair order from whatever ran
+    before, and the dynamics are chaotic enough that this changes rollouts
+    (measured: rect 10.98 deg fresh vs 3.81 deg after one random episode).
+    """
 
     def __init__(
         self,
@@ -103,34 +125,82 @@ class Scene:
         self.finger = finger or FingerDefinition()
         self.object_spec = obj
         self.bullet_time_step = bullet_time_step
+        self.solver_iterations = solver_iterations
+        texts = {"plane": _PLANE_URDF, "finger": finger_urdf(self.finger), "palm": _PALM_URDF}
+        if obj is not None:
+            texts["object"] = obj.urdf()
+        self._files = _UrdfFiles(texts)
+        self._snapshot: str | None = None
         self.client = p.connect(p.DIRECT)
+        self._build()
+
+    def _build(self) -> None:
+        """Set the physics parameters and load every body into the (empty) world."""
         c = self.client
+        urdf = self._files.paths
         p.setGravity(*GRAVITY, physicsClientId=c)
         p.setPhysicsEngineParameter(enableConeFriction=1, physicsClientId=c)
-        p.setTimeStep(bullet_time_step, physicsClientId=c)
-        if solver_iterations is not None:  # opt-in speed preset; PyBullet's default is 50
-            p.setPhysicsEngineParameter(numSolverIterations=solver_iterations, physicsClientId=c)
+        p.setTimeStep(self.bullet_time_step, physicsClientId=c)
+        if self.solver_iterations is not None:  # opt-in speed preset; PyBullet's default is 50
+            p.setPhysicsEngineParameter(
+                numSolverIterations=self.solver_iterations, physicsClientId=c
+            )
 
         # Load order follows the authors' environment: the solver's constraint
         # order depends on it, and the contact dynamics are chaotic.
-        self.plane_id = _load_urdf_text(c, _PLANE_URDF, basePosition=(0, 0, PLANE_ORIGIN_Z))
-        p.changeDynamics(self.plane_id, -1, lateralFriction=PLANE_FRICTION, physicsClientId=c)
-        urdf = finger_urdf(self.finger)
-        flags = p.URDF_MAINTAIN_LINK_ORDER | p.URDF_MERGE_FIXED_LINKS
-        self.finger_ids: list[int] = []
-        for base, yaw_deg in zip(FINGER_BASES, (0.0, 90.0, 180.0, 270.0), strict=True):
-            orientation = p.getQuaternionFromEuler(
-                np.deg2rad([FINGER_SPLAY_DEG, 0.0, yaw_deg]).tolist()
+        with _silenced_stdout():  # PyBullet's URDF merger prints a line per link
+            self.plane_id = p.loadURDF(
+                urdf["plane"], basePosition=(0, 0, PLANE_ORIGIN_Z), physicsClientId=c
             )
-            body = _load_urdf_text(
-                c,
-                urdf,
-                basePosition=base,
-                baseOrientation=orientation,
-                useFixedBase=1,
-                flags=flags,
-            )
-            self.finger_ids.append(body)
+            p.changeDynamics(self.plane_id, -1, lateralFriction=PLANE_FRICTION, physicsClientId=c)
+            flags = p.URDF_MAINTAIN_LINK_ORDER | p.URDF_MERGE_FIXED_LINKS
+            self.finger_ids: list[int] = []
+            for base, yaw_deg in zip(FINGER_BASES, (0.0, 90.0, 180.0, 270.0), strict=True):
+                orientation = p.getQuaternionFromEuler(
+                    np.deg2rad([FINGER_SPLAY_DEG, 0.0, yaw_deg]).tolist()
+                )
+                body = p.loadURDF(
+                    urdf["finger"],
+                    basePosition=base,
+                    baseOrientation=orientation,
+                    useFixedBase=1,
+                    flags=flags,
+                    physicsClientId=c,
+                )
+                self.finger_ids.append(body)
+            self._configure_fingers()
+            self.object_id = -1
+            if self.object_spec is not None:
+                self.object_id = p.loadURDF(
+                    urdf["object"],
+                    basePosition=OBJECT_SPAWN,
+                    baseOrientation=(0, 0, 0, 1),
+                    physicsClientId=c,
+                )
+                # Only the base link gets the object friction, as in the authors' code:
+                # the cross's second bar keeps PyBullet's default (0.5).
+                p.changeDynamics(
+                    self.object_id,
+                    -1,
+                    lateralFriction=self.object_spec.lateral_friction,
+                    physicsClientId=c,
+                )
+            self.palm_id = p.loadURDF(urdf["palm"], basePosition=PALM_CENTRE, physicsClientId=c)
+        p.createConstraint(
+            self.palm_id,
+            -1,
+            -1,
+            -1,
+            p.JOINT_FIXED,
+            (0, 0, 0),
+            (0, 0, 0),
+            PALM_CENTRE,
+            physicsClientId=c,
+        )
+        p.changeDynamics(self.palm_id, -1, lateralFriction=PALM_FRICTION, physicsClientId=c)
+
+    def _configure_fingers(self) -> None:
+        c = self.client
         n_joints = p.getNumJoints(self.finger_ids[0], physicsClientId=c)
         if n_joints != self.finger.n_joints:
             raise RuntimeError(
@@ -160,30 +230,6 @@ class Scene:
         self.torque_column = np.array(
             [[2 * f + a for a in axis_of_joint] for f in range(N_FINGERS)], dtype=np.intp
         )
-
-        self.object_id = -1
-        if obj is not None:
-            self.object_id = _load_urdf_text(
-                c, obj.urdf(), basePosition=OBJECT_SPAWN, baseOrientation=(0, 0, 0, 1)
-            )
-            # Only the base link gets the object friction, as in the authors' code:
-            # the cross's second bar keeps PyBullet's default (0.5).
-            p.changeDynamics(
-                self.object_id, -1, lateralFriction=obj.lateral_friction, physicsClientId=c
-            )
-        self.palm_id = _load_urdf_text(c, _PALM_URDF, basePosition=PALM_CENTRE)
-        p.createConstraint(
-            self.palm_id,
-            -1,
-            -1,
-            -1,
-            p.JOINT_FIXED,
-            (0, 0, 0),
-            (0, 0, 0),
-            PALM_CENTRE,
-            physicsClientId=c,
-        )
-        p.changeDynamics(self.palm_id, -1, lateralFriction=PALM_FRICTION, physicsClientId=c)
 
     # -- the hot path ---------------------------------------------------------------
 
@@ -259,14 +305,28 @@ class Scene:
             ]
         )
 
-    def save(self) -> int:
-        """Snapshot the whole simulation state in memory (for cheap resets)."""
-        return p.saveState(physicsClientId=self.client)
+    def snapshot(self) -> None:
+        """Save the whole simulation state (to a file of the scene's private directory)."""
+        path = self._files.file("snapshot.bullet")
+        p.saveBullet(path, physicsClientId=self.client)
+        self._snapshot = path
 
-    def restore(self, state_id: int) -> None:
-        p.restoreState(stateId=state_id, physicsClientId=self.client)
+    def restore(self) -> None:
+        """Rebuild the world and restore the snapshot: a state free of any history.
+
+        ``restoreState`` into a fresh world recreates the snapshot's contact
+        manifolds in a fixed order, so what follows depends only on the
+        snapshot and the actions (a new client gives the same bits; this
+        costs one ``connect`` less).
+        """
+        if self._snapshot is None:
+            raise RuntimeError("restore() needs a snapshot(): nothing was saved")
+        p.resetSimulation(physicsClientId=self.client)
+        self._build()
+        p.restoreState(fileName=self._snapshot, physicsClientId=self.client)
 
     def close(self) -> None:
         if self.client >= 0 and p.isConnected(physicsClientId=self.client):
             p.disconnect(physicsClientId=self.client)
         self.client = -1
+        self._files.remove()
