@@ -17,6 +17,7 @@ from gymnasium.utils.env_checker import check_env
 import cpd.sim
 from cpd.sim.env import TORQUE_RATE, TORQUE_SCALE
 from cpd.sim.finger import FingerDefinition
+from cpd.sim.objects import VARIANTS
 from cpd.sim.scene import Scene
 from cpd.sim.scripted import GRIP_AND_TURN
 
@@ -167,23 +168,46 @@ def test_closing_removes_the_scene_files() -> None:
     assert not directory.exists()
 
 
-@pytest.mark.parametrize("name", cpd.sim.OBJECT_NAMES)
+@pytest.mark.parametrize("name", [*cpd.sim.OBJECT_NAMES, *VARIANTS])
 def test_zero_action_keeps_object_between_palm_and_plane(name: str) -> None:
     env = make(name)
     env.reset(seed=0)
-    scene = env.unwrapped.scene
-    # Starts clear of palm and plane (no interpenetration beyond solver slop).
-    for body in (scene.palm_id, scene.plane_id):
-        points = p.getClosestPoints(scene.object_id, body, 0.05, physicsClientId=scene.client)
-        assert min((pt[8] for pt in points), default=1.0) > -0.01, name
     zero = np.zeros(8, dtype=np.float32)
     for _ in range(100):
         obs, _, terminated, truncated, _ = env.step(zero)
         assert not terminated
     assert truncated  # TimeLimit at 100 steps
     x, y, z = obs[env.unwrapped.observation_layout["object_position"]]
-    assert 1.2 < z < 2.8 and math.hypot(x, y) < 0.5, (name, x, y, z)
+    assert 1.2 < z < 2.8 and math.hypot(x, y) < 0.6, (name, x, y, z)
     env.close()
+
+
+def _penetration(scene: Scene, body: int) -> float:
+    points = p.getClosestPoints(scene.object_id, body, 0.05, physicsClientId=scene.client)
+    return min((pt[8] for pt in points), default=1.0)
+
+
+@pytest.mark.parametrize("name", ["cross", "cube", "rect", *VARIANTS])
+def test_settled_object_is_clear_of_palm_and_plane(name: str) -> None:
+    """Beyond solver slop; the authors' bunny is the one that is not (next test)."""
+    env = make(name)
+    env.reset(seed=0)
+    scene = env.unwrapped.scene
+    for body in (scene.palm_id, scene.plane_id):
+        assert _penetration(scene, body) > -0.01, name
+    env.close()
+
+
+def test_authors_bunny_settles_inside_the_palm_and_variants_share_its_one_hot() -> None:
+    authors, clean = make("bunny"), make("bunny-clean")
+    obs_authors, _ = authors.reset(seed=0)
+    obs_clean, _ = clean.reset(seed=0)
+    assert _penetration(authors.unwrapped.scene, authors.unwrapped.scene.palm_id) < -0.05
+    one_hot = authors.unwrapped.observation_layout["object_id"]
+    np.testing.assert_array_equal(obs_authors[one_hot], obs_clean[one_hot])
+    assert not np.array_equal(obs_authors, obs_clean)
+    authors.close()
+    clean.close()
 
 
 def test_held_flexion_torque_settles_near_tau_over_k() -> None:

@@ -46,6 +46,13 @@ class ObjectSpec:
     name: str
     parts: tuple[Part, ...]
     lateral_friction: float = 1.2
+    #: the stream object a geometry variant stands for: its one-hot slot and colour
+    variant_of: str = ""
+
+    @property
+    def identity(self) -> str:
+        """The catalog name this object is observed as (itself, or what it is a variant of)."""
+        return self.variant_of or self.name
 
     @property
     def mass(self) -> float:
@@ -66,7 +73,7 @@ class ObjectSpec:
             link = f"{self.name}_{index}"
             links.append(
                 f'<link name="{link}"><visual>{origin}<geometry>{geometry}</geometry>'
-                f'<material name="{self.name}"><color rgba="{_RGBA[self.name]}"/></material>'
+                f'<material name="{self.name}"><color rgba="{_RGBA[self.identity]}"/></material>'
                 f"</visual><collision>{origin}<geometry>{geometry}</geometry></collision>"
                 f'<inertial><mass value="{part.mass}"/>'
                 '<inertia ixx="0.5" ixy="0" ixz="0" iyy="0.5" iyz="0" izz="0.5"/></inertial>'
@@ -84,34 +91,40 @@ def _fmt(values: tuple[float, ...]) -> str:
     return " ".join(str(v) for v in values)
 
 
-# At the authors' scale 0.8 the bunny is 1.163 tall, more than the 1.05 gap between
-# palm and plane, and it settled 0.11 deep inside the palm. Scale 0.715 makes it
-# 1.039 tall; the offset centres its vertex bounds and puts its top 0.005 below the plane.
-_BUNNY_SCALE = 0.715
-_BUNNY_OFFSET = (-0.006, 0.007, -0.013)
-# The teddy mesh sits off its origin; this offset puts the centre of its vertex
-# bounds on the palm axis and its top 0.01 below the plane at spawn, so it starts
-# clear of palm and plane (the authors' offset (0, -1.56, 0) started it inside the plane).
-_TEDDY_OFFSET = (-0.056, -1.651, -0.574)
+# The default bunny and teddy are the authors' (somogym's additional_urdfs), since
+# the paper's numbers were made with them, although both start interpenetrating:
+# at scale 0.8 the bunny is 1.163 tall, more than the 1.05 gap between palm and
+# plane, and the teddy's offset (0, -1.56, 0) puts it into the plane.
+_BUNNY_SCALE = 0.8
+_TEDDY_OFFSET = (0.0, -1.56, 0.0)
+# The "-clean" variants start clear. Bunny: scale 0.715 makes it 1.039 tall, the
+# offset centres its vertex bounds and puts its top 0.005 below the plane. Teddy:
+# the offset puts the centre of its vertex bounds on the palm axis and its top
+# 0.01 below the plane at spawn.
+_BUNNY_CLEAN_SCALE = 0.715
+_BUNNY_CLEAN_OFFSET = (-0.006, 0.007, -0.013)
+_TEDDY_CLEAN_OFFSET = (-0.056, -1.651, -0.574)
 # The rect's pre-yaw is 0.79 rad, the authors' value (pi/4 rounded), kept for fidelity.
 _RECT_YAW = 0.79
+
+
+def _bunny(name: str, scale: float, offset: tuple[float, float, float]) -> ObjectSpec:
+    part = Part(
+        "mesh", (scale,) * 3, 0.0001, xyz=offset, rpy=(1.56, 0, -2.36), mesh_file="bunny.obj"
+    )
+    return ObjectSpec(name, (part,), variant_of="" if name == "bunny" else "bunny")
+
+
+def _teddy(name: str, offset: tuple[float, float, float]) -> ObjectSpec:
+    mesh = "teddy2_VHACD_CHs.obj"
+    part = Part("mesh", (1.75,) * 3, 0.01, xyz=offset, rpy=(0, 0, 0.78), mesh_file=mesh)
+    return ObjectSpec(name, (part,), variant_of="" if name == "teddy" else "teddy")
+
 
 CATALOG: dict[str, ObjectSpec] = {
     spec.name: spec
     for spec in (
-        ObjectSpec(
-            "bunny",
-            (
-                Part(
-                    "mesh",
-                    (_BUNNY_SCALE,) * 3,
-                    0.0001,
-                    xyz=_BUNNY_OFFSET,
-                    rpy=(1.56, 0, -2.36),
-                    mesh_file="bunny.obj",
-                ),
-            ),
-        ),
+        _bunny("bunny", _BUNNY_SCALE, (0.0, 0.0, 0.0)),
         ObjectSpec(
             "cross",
             (
@@ -121,19 +134,17 @@ CATALOG: dict[str, ObjectSpec] = {
         ),
         ObjectSpec("cube", (Part("box", (1.0, 1.0, 1.0), 0.01),)),
         ObjectSpec("rect", (Part("box", (0.25, 2.5, 1.0), 0.001, rpy=(0, 0, _RECT_YAW)),)),
-        ObjectSpec(
-            "teddy",
-            (
-                Part(
-                    "mesh",
-                    (1.75,) * 3,
-                    0.01,
-                    xyz=_TEDDY_OFFSET,
-                    rpy=(0, 0, 0.78),
-                    mesh_file="teddy2_VHACD_CHs.obj",
-                ),
-            ),
-        ),
+        _teddy("teddy", _TEDDY_OFFSET),
+    )
+}
+
+#: Geometry variants: observed as the object they stand for (same one-hot slot),
+#: usable wherever an object name is (env, config, recordings).
+VARIANTS: dict[str, ObjectSpec] = {
+    spec.name: spec
+    for spec in (
+        _bunny("bunny-clean", _BUNNY_CLEAN_SCALE, _BUNNY_CLEAN_OFFSET),
+        _teddy("teddy-clean", _TEDDY_CLEAN_OFFSET),
     )
 }
 
@@ -144,8 +155,7 @@ OBJECT_NAMES: tuple[str, ...] = tuple(sorted(CATALOG))
 def get_object(name: str) -> ObjectSpec:
     """The catalog entry for ``name``; unknown names are an error, never a fallback."""
     try:
-        return CATALOG[name]
+        return CATALOG.get(name) or VARIANTS[name]
     except KeyError:
-        raise ValueError(
-            f"unknown object {name!r}; valid objects: {', '.join(OBJECT_NAMES)}"
-        ) from None
+        valid = ", ".join((*OBJECT_NAMES, *VARIANTS))
+        raise ValueError(f"unknown object {name!r}; valid objects: {valid}") from None
