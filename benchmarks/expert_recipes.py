@@ -1,0 +1,205 @@
+"""Expert recipes: PPO variants trained for a fixed budget, scored at both physics.
+
+For every (object, recipe, seed): the deterministic evaluation score (degrees,
+the evaluation episodes of ``evaluate_expert``) at each budget in ``--budgets``
+at the training physics, the wall time to reach it, and the final policy's
+score at the training physics and at the reference physics (substep 0.0004 s,
+PyBullet's 50 solver iterations). Rows are appended to ``--out`` as they are
+measured, so a long run that is stopped keeps what it finished.
+
+    python benchmarks/expert_recipes.py --objects cube --recipes baseline vecnorm \\
+        --seeds 0 --budgets 50000 100000 200000 --out recipes.csv
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import dataclasses
+import functools
+import operator
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import torch
+from stable_baselines3 import PPO
+from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.monitor import Monitor
+from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+from cpd.config import Config, PhysicsConfig, load_config
+from cpd.evaluate import evaluate_policy, make_env
+
+REFERENCE = {"bullet_time_step": 0.0004, "solver_iterations": None}
+
+
+@dataclasses.dataclass(frozen=True)
+class Recipe:
+    """A PPO variant: overrides of the config's PPO keys plus training options."""
+
+    ppo: dict[str, Any] = dataclasses.field(default_factory=dict)
+    normalize: bool = False  # VecNormalize observations and rewards (no reward scale)
+    net_arch: tuple[int, ...] | None = None
+    use_sde: bool = False
+    reference_physics: bool = False  # train at the reference physics, not the config's
+
+
+RECIPES: dict[str, Recipe] = {
+    "baseline": Recipe(),
+    "vecnorm": Recipe(normalize=True),
+    "vecnorm-ent": Recipe(normalize=True, ppo={"ent_coef": 0.005}),
+    "vecnorm-wide": Recipe(normalize=True, net_arch=(256, 256)),
+    "vecnorm-sde": Recipe(normalize=True, use_sde=True),
+    "vecnorm-lowlr": Recipe(normalize=True, ppo={"learning_rate": 3e-4, "batch_size": 200}),
+    "vecnorm-ref": Recipe(normalize=True, reference_physics=True),
+}
+
+
+class NormalizedPolicy:
+    """An SB3 model acting on observations normalised with frozen VecNormalize statistics."""
+
+    def __init__(self, model: PPO, normalizer: VecNormalize | None) -> None:
+        self.model = model
+        self.normalizer = normalizer
+
+    def predict(self, observation, state=None, episode_start=None, deterministic=False):
+        if self.normalizer is not None:
+            observation = self.normalizer.normalize_obs(observation)
+        return self.model.predict(observation, deterministic=deterministic)
+
+
+class _AtBudgets(BaseCallback):
+    """Calls ``on_budget(steps)`` after the first rollout that reaches each budget."""
+
+    def __init__(self, budgets: list[int], on_budget: Callable[[int], None]) -> None:
+        super().__init__()
+        self.pending = sorted(budgets)
+        self.on_budget = on_budget
+
+    def _on_step(self) -> bool:
+        return True
+
+    def _on_rollout_end(self) -> None:
+        while self.pending and self.num_timesteps >= self.pending[0]:
+            self.on_budget(self.pending.pop(0))
+
+
+def _train_env(name: str, physics: PhysicsConfig, reward_scale: float | None) -> gym.Env:
+    env = Monitor(make_env(name, physics))
+    if reward_scale is None or reward_scale == 1.0:
+        return env
+    return gym.wrappers.TransformReward(env, functools.partial(operator.mul, reward_scale))
+
+
+def run(
+    name: str, recipe_name: str, seed: int, config: Config, budgets: list[int], writer: Any
+) -> None:
+    recipe = RECIPES[recipe_name]
+    ppo = dataclasses.replace(config.ppo, **recipe.ppo)
+    physics = config.physics
+    if recipe.reference_physics:
+        physics = dataclasses.replace(physics, **REFERENCE)
+    reference = dataclasses.replace(config.physics, **REFERENCE)
+    scale = None if recipe.normalize else ppo.reward_scale
+    env = DummyVecEnv([functools.partial(_train_env, name, physics, scale)] * ppo.n_envs)
+    if recipe.normalize:
+        env = VecNormalize(env, gamma=ppo.gamma)
+    policy_kwargs: dict[str, Any] = {"log_std_init": ppo.log_std_init}
+    if recipe.net_arch is not None:
+        policy_kwargs["net_arch"] = list(recipe.net_arch)
+    model = PPO(
+        "MlpPolicy",
+        env,
+        learning_rate=ppo.learning_rate,
+        n_steps=ppo.n_steps,
+        batch_size=ppo.batch_size,
+        n_epochs=ppo.n_epochs,
+        gamma=ppo.gamma,
+        gae_lambda=ppo.gae_lambda,
+        clip_range=ppo.clip_range,
+        ent_coef=ppo.ent_coef,
+        vf_coef=ppo.vf_coef,
+        max_grad_norm=ppo.max_grad_norm,
+        use_sde=recipe.use_sde,
+        policy_kwargs=policy_kwargs,
+        seed=seed,
+        device="cpu",
+    )
+    normalizer = env if recipe.normalize else None
+    episodes, eval_seed = config.eval.episodes, config.eval.seed
+    start = time.monotonic()
+    eval_s = 0.0
+
+    def score(physics_: PhysicsConfig) -> float:
+        if normalizer is not None:
+            normalizer.training = False
+        try:
+            policy = NormalizedPolicy(model, normalizer)
+            return evaluate_policy(policy, name, physics_, episodes, eval_seed).mean_score
+        finally:
+            if normalizer is not None:
+                normalizer.training = True
+
+    def on_budget(steps: int) -> None:
+        nonlocal eval_s
+        train_wall = time.monotonic() - start - eval_s
+        began = time.monotonic()
+        final = steps == budgets[-1]
+        row = {
+            "object": name,
+            "recipe": recipe_name,
+            "seed": seed,
+            "steps": steps,
+            "train_wall_s": round(train_wall, 1),
+            "score_train_physics": round(score(physics), 2),
+            "score_reference_physics": round(score(reference), 2) if final else "",
+        }
+        eval_s += time.monotonic() - began
+        writer(row)
+
+    model.learn(total_timesteps=budgets[-1], callback=_AtBudgets(budgets, on_budget))
+    env.close()
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--config", default="config.yaml")
+    parser.add_argument("--objects", nargs="+", default=["cube"])
+    parser.add_argument("--recipes", nargs="+", default=list(RECIPES), choices=list(RECIPES))
+    parser.add_argument("--seeds", nargs="+", type=int, default=[0])
+    parser.add_argument("--budgets", nargs="+", type=int, default=[50_000, 100_000, 200_000])
+    parser.add_argument("--out", type=Path, default=Path("expert_recipes.csv"))
+    args = parser.parse_args()
+    torch.set_num_threads(1)
+    config = Config.from_dict(load_config(args.config))
+    fields = [
+        "object",
+        "recipe",
+        "seed",
+        "steps",
+        "train_wall_s",
+        "score_train_physics",
+        "score_reference_physics",
+    ]
+    new_file = not args.out.exists()
+    with open(args.out, "a", newline="") as handle:
+        writer = csv.DictWriter(handle, fieldnames=fields)
+        if new_file:
+            writer.writeheader()
+
+        def write(row: dict[str, Any]) -> None:
+            writer.writerow(row)
+            handle.flush()
+            print(" ".join(f"{k}={v}" for k, v in row.items()), flush=True)
+
+        for name in args.objects:
+            for recipe in args.recipes:
+                for seed in args.seeds:
+                    run(name, recipe, seed, config, sorted(args.budgets), write)
+
+
+if __name__ == "__main__":
+    main()
