@@ -2,15 +2,21 @@
 # The table of contents: configuration, one file of rules per stage, the target.
 # See README.md for how to run each scale and workflow/schemas for every setting.
 
-from snakemake.utils import min_version, validate
+from snakemake.utils import min_version
+
+from cpd.config import check_config_files, validate_config
 
 min_version("9.0")
+
+# Strict YAML (duplicate keys, syntax errors with file and line) and a strict
+# schema (integers are integers) before Snakemake plans or deletes anything.
+check_config_files(["config.yaml", *workflow.overwrite_configfiles])
 
 
 configfile: "config.yaml"
 
 
-validate(config, "workflow/schemas/config.schema.yaml")
+config.update(validate_config(config))
 
 
 report: "workflow/report/workflow.rst"

@@ -11,7 +11,7 @@ defaults live in the schema only, so build them from a validated config.
 from __future__ import annotations
 
 import copy
-from collections.abc import Iterator, Mapping
+from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any, Self
@@ -34,9 +34,25 @@ def load_schema(path: Path = SCHEMA_PATH) -> dict[str, Any]:
         return yaml.safe_load(handle)
 
 
+def _is_integer(checker: Any, instance: Any) -> bool:
+    """A whole number written as one: ``1.0`` and ``True`` are not integers here."""
+    return isinstance(instance, int) and not isinstance(instance, bool)
+
+
+def _is_number(checker: Any, instance: Any) -> bool:
+    return isinstance(instance, int | float) and not isinstance(instance, bool)
+
+
 def _with_defaults(validator_class: type) -> type:
-    """A validator class that fills in ``default`` values while validating, as Snakemake does."""
+    """A validator class that fills in ``default`` values while validating, as Snakemake does.
+
+    Its integers are strict: JSON Schema counts ``1.0`` as an integer, but a
+    float where a count belongs reruns jobs or crashes them later (``M100.0``).
+    """
     validate_properties = validator_class.VALIDATORS["properties"]
+    type_checker = validator_class.TYPE_CHECKER.redefine_many(
+        {"integer": _is_integer, "number": _is_number}
+    )
 
     def set_defaults(validator, properties, instance, schema) -> Iterator:
         if isinstance(instance, dict):
@@ -45,7 +61,9 @@ def _with_defaults(validator_class: type) -> type:
                     instance.setdefault(name, copy.deepcopy(subschema["default"]))
         yield from validate_properties(validator, properties, instance, schema)
 
-    return jsonschema.validators.extend(validator_class, {"properties": set_defaults})
+    return jsonschema.validators.extend(
+        validator_class, {"properties": set_defaults}, type_checker=type_checker
+    )
 
 
 def _describe(error: jsonschema.ValidationError) -> str:
@@ -69,11 +87,52 @@ def validate_config(data: Mapping[str, Any], source: str = "config") -> dict[str
     return config
 
 
+class _StrictLoader(yaml.SafeLoader):
+    """YAML that refuses a key written twice in one mapping (PyYAML keeps the last)."""
+
+    def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict[Any, Any]:
+        seen: dict[Any, yaml.Mark] = {}
+        for key_node, _ in node.value:
+            key = self.construct_object(key_node, deep=deep)
+            if key in seen:
+                raise yaml.constructor.ConstructorError(
+                    None,
+                    None,
+                    f"duplicate key {key!r} (first at line {seen[key].line + 1})",
+                    key_node.start_mark,
+                )
+            seen[key] = key_node.start_mark
+        return super().construct_mapping(node, deep=deep)
+
+
+def read_yaml(path: str | Path) -> Any:
+    """Parse a YAML file strictly; errors name the file, line and column."""
+    path = Path(path)
+    try:
+        with open(path) as handle:
+            return yaml.load(handle, Loader=_StrictLoader)
+    except yaml.MarkedYAMLError as error:
+        mark = error.problem_mark
+        where = f"{path}:{mark.line + 1}:{mark.column + 1}" if mark else str(path)
+        raise ConfigError(f"{where}: {error.problem or error}") from None
+    except yaml.YAMLError as error:
+        raise ConfigError(f"{path}: {error}") from None
+
+
+def check_config_files(paths: Iterable[str | Path]) -> None:
+    """Parse every config file strictly (duplicate keys, syntax) before Snakemake uses them.
+
+    Snakemake's own loader keeps the last of two equal keys without a word.
+    """
+    for path in paths:
+        if Path(path).is_file():
+            read_yaml(path)
+
+
 def load_config(path: str | Path) -> dict[str, Any]:
     """Read a YAML config file and validate it (see :func:`validate_config`)."""
     path = Path(path)
-    with open(path) as handle:
-        data = yaml.safe_load(handle) or {}
+    data = read_yaml(path) or {}
     if not isinstance(data, dict):
         raise ConfigError(f"{path}: expected a mapping of sections, got {type(data).__name__}")
     return validate_config(data, source=str(path))

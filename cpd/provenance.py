@@ -12,6 +12,7 @@ import hashlib
 import json
 import logging
 import os
+import sys
 import tempfile
 from collections.abc import Iterable, Iterator, Mapping
 from contextlib import contextmanager
@@ -215,3 +216,10 @@ def log_to(path: str | os.PathLike[str], level: int = logging.INFO) -> None:
     root.addHandler(handler)
     root.setLevel(level)
     logging.captureWarnings(True)
+    sys.excepthook = _log_uncaught
+
+
+def _log_uncaught(kind: type[BaseException], error: BaseException, trace: Any) -> None:
+    """A job that dies still says why in its log, not only on the terminal."""
+    logging.getLogger("cpd").critical("job failed", exc_info=(kind, error, trace))
+    sys.__excepthook__(kind, error, trace)

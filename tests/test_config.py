@@ -33,6 +33,13 @@ BAD_CONFIGS = {
     "unknown reward": ({"physics": {"reward": "dense"}}, "'dense'"),
     "string number": ({"ppo": {"learning_rate": "1e-3"}}, "ppo.learning_rate"),
     "budget not whole rollouts": ({"ppo": {"total_timesteps": 2500}}, "ppo.total_timesteps"),
+    "float episodes": ({"eval": {"episodes": 1.0}}, "eval.episodes: 1.0 is not of type 'integer'"),
+    "float demos": ({"demos": {"episodes": 2.0}}, "demos.episodes"),
+    "float budget": ({"ppo": {"total_timesteps": 200.0}}, "ppo.total_timesteps"),
+    "float memory size": ({"memory_sizes": [100.0]}, "memory_sizes.0"),
+    "float seed": ({"expert_seeds": [0, 1.0]}, "expert_seeds.1"),
+    "boolean count": ({"runs": True}, "runs: True is not of type 'integer'"),
+    "boolean number": ({"distill": {"lr": True}}, "distill.lr"),
 }
 
 
@@ -99,7 +106,8 @@ def test_schema_names_equal_code_registries() -> None:
 
 
 @pytest.mark.parametrize(
-    "case", ["unknown object", "unknown top-level key", "budget not whole rollouts"]
+    "case",
+    ["unknown object", "unknown top-level key", "budget not whole rollouts", "float memory size"],
 )
 def test_snakemake_rejects_bad_config_before_any_job(workflow_copy: Path, case: str) -> None:
     overrides, expected = BAD_CONFIGS[case]
@@ -110,4 +118,28 @@ def test_snakemake_rejects_bad_config_before_any_job(workflow_copy: Path, case: 
     result = snakemake(workflow_copy, "-n", "--configfile", "bad.yaml")
     assert result.returncode != 0
     assert expected in result.stdout
+    assert "Job stats" not in result.stdout
+
+
+def test_duplicate_yaml_key_names_file_and_line(tmp_path: Path) -> None:
+    path = tmp_path / "dup.yaml"
+    path.write_text("eval:\n  episodes: 2\n  episodes: 3\n")
+    with pytest.raises(
+        ConfigError, match=r"dup.yaml:3:3: duplicate key 'episodes' \(first at line 2\)"
+    ):
+        load_config(path)
+
+
+def test_yaml_syntax_error_names_file_and_line(tmp_path: Path) -> None:
+    path = tmp_path / "broken.yaml"
+    path.write_text("runs: 2\nobjects: [cube\n")
+    with pytest.raises(ConfigError, match=r"broken.yaml:3:1: expected ','"):
+        load_config(path)
+
+
+def test_workflow_refuses_duplicate_keys_before_planning(workflow_copy: Path) -> None:
+    (workflow_copy / "dup.yaml").write_text("runs: 2\nruns: 3\n")
+    result = snakemake(workflow_copy, "-n", "--configfile", "dup.yaml")
+    assert result.returncode != 0
+    assert "dup.yaml:2:1: duplicate key 'runs'" in result.stdout
     assert "Job stats" not in result.stdout

@@ -5,6 +5,8 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -110,3 +112,18 @@ def test_atomic_path_gives_results_the_umask_mode(tmp_path: Path) -> None:
     mask = os.umask(0)
     os.umask(mask)
     assert target.stat().st_mode & 0o777 == 0o666 & ~mask
+
+
+def test_a_failing_job_writes_its_traceback_to_its_log(tmp_path: Path) -> None:
+    log = tmp_path / "logs" / "job.log"
+    code = (
+        "from cpd.provenance import log_to\n"
+        f"log_to({str(log)!r})\n"
+        "raise FileNotFoundError('results/demos/cube.h5 is missing')\n"
+    )
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert result.returncode != 0
+    assert "FileNotFoundError" in result.stderr  # the terminal still sees it
+    text = log.read_text()
+    assert "job failed" in text and "Traceback" in text
+    assert "results/demos/cube.h5 is missing" in text
