@@ -8,9 +8,10 @@ continues from its last update instead of from step 0.
 
 Resuming restores the model, optimiser, step counters, evaluation history and
 the Python, NumPy, torch and environment random states; the environments
-themselves restart from a reset, so a resumed run matches an uninterrupted one
-exactly only when rollouts end on episode boundaries and the initial state is
-deterministic (``init_noise`` = 0).
+restart from a reset, which depends on nothing that ran before it, so a
+resumed run matches an uninterrupted one exactly whenever rollouts end on
+episode boundaries (``n_steps`` a multiple of 100 and no episode ended early by
+the object leaving the hand).
 """
 
 from __future__ import annotations
@@ -116,7 +117,9 @@ def _capture_rng(env: DummyVecEnv) -> dict[str, Any]:
         "python": random.getstate(),
         "numpy": np.random.get_state(),
         "torch": torch.get_rng_state(),
-        "envs": [e.unwrapped.np_random.bit_generator.state for e in env.envs],
+        # Checkpoints follow the reset that began each env's current episode;
+        # the resumed job's first reset must draw that episode's start again.
+        "envs": [e.unwrapped.reset_rng_state for e in env.envs],
     }
 
 
@@ -353,7 +356,10 @@ def _start_or_resume(
         checkpoints.directory.mkdir(parents=True)
         return _new_model(env, ppo, seed), TrainingState(checkpoints.fingerprint, 0)
     step_dir, state = resumed
-    model = PPO.load(step_dir / "model.zip", env=env, device="cpu")
+    # Loaded without the env, then attached: PPO.load(env=...) would queue a
+    # reset seed on it, and the first reset must draw from the restored state.
+    model = PPO.load(step_dir / "model.zip", device="cpu")
+    model.set_env(env)
     _restore_rng(env, state.rng)
     if (step_dir / "best_model.zip").is_file():
         shutil.copyfile(step_dir / "best_model.zip", best_path)
@@ -373,9 +379,11 @@ def train_expert(
 ) -> TrainResult:
     """Train (or resume) one PPO expert and write ``files``.
 
-    ``checkpoint_dir`` is reused across attempts of the same job and removed once
-    every output is written. ``callback`` is an extra stable-baselines3 callback
-    (tests use one to interrupt training). The final model is always evaluated,
+    ``checkpoint_dir`` is reused across attempts of the same job. Its last
+    checkpoint is kept after the outputs are written: a job killed before
+    Snakemake recorded them as complete resumes there instead of at step 0, and
+    the next attempt with other settings replaces it. ``callback`` is an extra
+    stable-baselines3 callback (tests use one to interrupt training). The final model is always evaluated,
     so ``final_return`` is its own; ``wall_s`` counts this attempt only.
     """
     torch.set_num_threads(1)
@@ -442,7 +450,6 @@ def train_expert(
         steps_per_s=(model.num_timesteps - resumed_from) / max(wall_s, 1e-9),
     )
     write_json(files.meta, {"provenance": provenance.to_dict(), "result": asdict(result)})
-    checkpoints.remove()
     log.info(
         "done: best return %.1f (score %.1f deg) at step %d",
         best.mean_return,

@@ -13,6 +13,7 @@ import torch
 from conftest import tiny_config
 from stable_baselines3.common.callbacks import BaseCallback
 
+import cpd.sim
 from cpd.evaluate import episode_seeds, make_env, run_episodes
 from cpd.experts import (
     EVALUATION_COLUMNS,
@@ -67,11 +68,17 @@ def files_in(directory: Path) -> ExpertFiles:
     )
 
 
-def train(directory: Path, callback: BaseCallback | None = None, seed: int = 0):
-    config = tiny_config(ppo=TINY_PPO)
+def train(
+    directory: Path,
+    callback: BaseCallback | None = None,
+    seed: int = 0,
+    object_name: str = "cube",
+    init_noise: float = 0.0,
+):
+    config = tiny_config(ppo=TINY_PPO, physics={"init_noise": init_noise})
     provenance = make_provenance("train_expert", {"ppo": TINY_PPO}, "test-code", seed=seed)
     return train_expert(
-        "cube",
+        object_name,
         seed,
         config.ppo,
         config.physics,
@@ -104,26 +111,37 @@ def test_tiny_training_writes_every_output(tmp_path: Path) -> None:
     assert model.observation_space.shape == (262,) and model.num_timesteps == 300
     assert model.learning_rate == 1e-3 and model.batch_size == 100
     assert load_expert(files.best_model).num_timesteps == result.best_step
-    assert not (tmp_path / "out.ckpt").exists()
+    # The last checkpoint stays until a later attempt replaces it: a job killed
+    # after writing its outputs but before Snakemake recorded them resumes here.
+    pointer = json.loads((tmp_path / "out.ckpt" / "latest.json").read_text())
+    assert pointer["steps"] == 300
+    again = train(tmp_path)
+    assert again.resumed_from_step == 300 and again.final_return == result.final_return
 
 
 @pytest.mark.slow
-def test_killed_training_resumes_from_its_checkpoint(tmp_path: Path) -> None:
+@pytest.mark.parametrize("object_name", cpd.sim.OBJECT_NAMES)
+def test_killed_training_resumes_from_its_checkpoint(tmp_path: Path, object_name: str) -> None:
+    """Exact for every object: resets do not depend on the episodes before them."""
+
+    def run(directory: Path, callback: BaseCallback | None = None):
+        return train(directory, callback, object_name=object_name, init_noise=0.02)
+
     with pytest.raises(Interrupted):
-        train(tmp_path / "killed", callback=KillAfter(100))
+        run(tmp_path / "killed", callback=KillAfter(100))
     pointer = json.loads((tmp_path / "killed" / "out.ckpt" / "latest.json").read_text())
     assert pointer["steps"] == 100
     assert not (tmp_path / "killed" / "out" / "final_model.zip").exists()
 
-    resumed = train(tmp_path / "killed")
+    resumed = run(tmp_path / "killed")
     assert resumed.resumed_from_step == 100 and resumed.total_timesteps == 300
     evaluations = read_evaluations(tmp_path / "killed" / "out" / "evaluations.csv")
     assert [e.steps for e in evaluations] == [100, 200, 300]
-    assert not (tmp_path / "killed" / "out.ckpt").exists()
 
-    # Rollouts end on episode boundaries and the start state is deterministic,
-    # so restoring the RNG states makes the resumed run exactly the uninterrupted one.
-    straight = train(tmp_path / "straight")
+    # Rollouts end on episode boundaries, resets are history-free and their
+    # noise comes from the restored RNG states, so the resumed run is exactly
+    # the uninterrupted one.
+    straight = run(tmp_path / "straight")
     assert straight.final_return == resumed.final_return
     for a, b in zip(
         actor_weights(tmp_path / "killed" / "out" / "final_model.zip"),

@@ -11,6 +11,7 @@ restoring, drawn from the reset seed.
 
 from __future__ import annotations
 
+import copy
 import math
 from typing import Any, ClassVar
 
@@ -91,6 +92,7 @@ class InHandRotationEnv(gym.Env):
         # Ramp limit per substep, cumulative within one action: rate * dt * (j + 1).
         self._ramp = (TORQUE_RATE * bullet_time_step) * np.arange(1, self.n_substeps + 1)[:, None]
         self._settled = False
+        self._reset_rng_state: dict[str, Any] = {}
         self._settled_links: tuple[np.ndarray, np.ndarray] | None = None
         self._torque = np.zeros(2 * N_FINGERS)
         self._start = self._pose = ObjectPose(np.array(OBJECT_SPAWN), np.zeros(3))
@@ -122,6 +124,7 @@ class InHandRotationEnv(gym.Env):
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
         super().reset(seed=seed)
+        self._reset_rng_state = copy.deepcopy(self.np_random.bit_generator.state)
         if not self._settled:
             self._settle()
         self.scene.restore()
@@ -189,6 +192,16 @@ class InHandRotationEnv(gym.Env):
             self._torque,
         )
         return np.concatenate(parts).astype(np.float32)
+
+    @property
+    def reset_rng_state(self) -> dict[str, Any]:
+        """The random state the latest reset drew its start pose from.
+
+        Restoring it into ``np_random`` and resetting without a seed starts the
+        same episode again: what a resumed training needs, since its
+        checkpoint is written after the reset that began the current episode.
+        """
+        return copy.deepcopy(self._reset_rng_state)
 
     @property
     def score_deg(self) -> float:

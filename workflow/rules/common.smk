@@ -1,6 +1,8 @@
 # Shared by every stage: the typed config, per-stage code hashes, the paths of
 # every artifact (built here only), and input functions.
 
+import os
+
 from cpd.config import Config
 from cpd.continual import relevant_distill_settings
 from cpd.provenance import canonical, code_hash
@@ -274,3 +276,14 @@ def cpd_run_outputs():
         *expand(joint_files, loss=CONFIG.losses, run=runs),
         *expand(list(EXPERT_SCORES.values()), object=CONFIG.objects),
     ]
+
+
+def missing_inputs(wildcards, input):
+    """The job's inputs that do not exist now, as a rerun-triggering param.
+
+    Snakemake leaves a present output alone when an intermediate input has
+    gone (deleted, or removed by a failed job), so a table could outlive the
+    runs it summarises. Recorded as [] when the job ran, this param differs
+    as soon as an input is missing, and the job reruns with its producers.
+    """
+    return sorted(path for path in input if not os.path.exists(path))

@@ -7,6 +7,7 @@ rule sample_demos:
     output:
         DEMOS,
     params:
+        missing=missing_inputs,
         demos=SECTION["demos"],
         physics=SECTION["physics"],
         code=CODE["demos"],

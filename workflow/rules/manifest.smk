@@ -10,6 +10,7 @@ rule manifest:
     output:
         MANIFEST,
     params:
+        missing=missing_inputs,
         code=CODE["manifest"],
     log:
         log_path("manifest", "manifest"),

@@ -7,6 +7,7 @@ rule record_rollout:
     output:
         RECORDING,
     params:
+        missing=missing_inputs,
         physics=SECTION["physics"],
         record=SECTION["record"],
         code=CODE["record"],

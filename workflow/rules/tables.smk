@@ -25,6 +25,7 @@ rule table_cpd:
         ),
         metrics_markdown=CPD_TABLE["metrics_markdown"],
     params:
+        missing=missing_inputs,
         strategies=list(CONFIG.strategies),
         stream=list(CONFIG.objects),
         loss=CONFIG.distill.loss,
@@ -56,6 +57,7 @@ rule table_loss:
         markdown=LOSS_TABLE["markdown"],
         long=LOSS_TABLE["long"],
     params:
+        missing=missing_inputs,
         losses=list(CONFIG.losses),
         stream=list(CONFIG.objects),
         code=CODE["tables"],
@@ -86,6 +88,7 @@ rule table_baselines:
         markdown=BASELINES_TABLE["markdown"],
         long=BASELINES_TABLE["long"],
     params:
+        missing=missing_inputs,
         strategies=BASELINE_STRATEGIES,
         stream=list(CONFIG.objects),
         loss=CONFIG.distill.loss,
@@ -117,6 +120,7 @@ rule figure_scores_replay:
     wildcard_constraints:
         strategy="|".join(REPLAY_STRATEGIES),
     params:
+        missing=missing_inputs,
         figure="score_matrix",
         title="{strategy}, M = {M} episodes",
         stream=list(CONFIG.objects),
@@ -148,6 +152,7 @@ rule figure_scores_baseline:
     wildcard_constraints:
         strategy="|".join(BASELINE_STRATEGIES),
     params:
+        missing=missing_inputs,
         figure="score_matrix",
         title="{strategy}",
         stream=list(CONFIG.objects),
@@ -176,6 +181,7 @@ rule figure_avg_vs_memory:
             subcategory="Memory size",
         ),
     params:
+        missing=missing_inputs,
         figure="avg_vs_memory",
         strategies=list(CONFIG.strategies),
         replay=REPLAY_STRATEGIES,
@@ -208,6 +214,7 @@ rule figure_learning_curves:
             labels={"object": "{object}"},
         ),
     params:
+        missing=missing_inputs,
         figure="learning_curves",
         seeds=list(CONFIG.expert_seeds),
         code=CODE["figures"],
