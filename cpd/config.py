@@ -257,6 +257,8 @@ class EvalConfig(_Section):
 class Config:
     """The whole validated configuration."""
 
+    results_dir: str
+    logs_dir: str
     objects: tuple[str, ...]
     expert_seeds: tuple[int, ...]
     physics: PhysicsConfig
@@ -274,6 +276,8 @@ class Config:
     def from_dict(cls, data: Mapping[str, Any]) -> Config:
         """Typed view of a config that :func:`validate_config` accepted."""
         return cls(
+            results_dir=data["results_dir"],
+            logs_dir=data["logs_dir"],
             objects=tuple(data["objects"]),
             expert_seeds=tuple(data["expert_seeds"]),
             physics=PhysicsConfig.from_dict(data["physics"]),

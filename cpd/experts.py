@@ -383,8 +383,9 @@ def train_expert(
     checkpoint is kept after the outputs are written: a job killed before
     Snakemake recorded them as complete resumes there instead of at step 0, and
     the next attempt with other settings replaces it. ``callback`` is an extra
-    stable-baselines3 callback (tests use one to interrupt training). The final model is always evaluated,
-    so ``final_return`` is its own; ``wall_s`` counts this attempt only.
+    stable-baselines3 callback (tests use one to interrupt training). The final
+    model is always evaluated, so ``final_return`` is its own; ``wall_s`` counts
+    this attempt only.
     """
     torch.set_num_threads(1)
     fingerprint = config_hash(

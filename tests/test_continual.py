@@ -257,7 +257,7 @@ def test_dry_run_computes_baselines_once_for_every_memory_size(workflow_copy: Pa
     config = yaml.safe_load((REPO / "workflow" / "configs" / "smoke.yaml").read_text())
     config.update(memory_sizes=[10, 100], runs=2)
     (workflow_copy / "two_m.yaml").write_text(yaml.safe_dump(config))
-    targets = ["results/tables/cpd_M10.csv", "results/tables/cpd_M100.csv"]
+    targets = ["results-smoke/tables/cpd_M10.csv", "results-smoke/tables/cpd_M100.csv"]
     result = snakemake(workflow_copy, *targets, "-n", "--configfile", "two_m.yaml")
     assert result.returncode == 0, result.stdout
     counts = _job_counts(result.stdout)
@@ -265,5 +265,5 @@ def test_dry_run_computes_baselines_once_for_every_memory_size(workflow_copy: Pa
     assert counts["distill_baseline"] == 2 * config["runs"]  # Naive and Cumulative
     assert counts["distill_replay"] == len(replay) * 2 * config["runs"]
     assert counts["table_cpd"] == 2
-    assert "results/cpd/Naive/kl/run1/scores.csv" in result.stdout
-    assert "results/cpd/Naive/M" not in result.stdout
+    assert "results-smoke/cpd/Naive/kl/run1/scores.csv" in result.stdout
+    assert "results-smoke/cpd/Naive/M" not in result.stdout

@@ -17,7 +17,8 @@ from cpd.demos import load_demos, read_provenance
 from cpd.provenance import sha256_file
 
 SMOKE = "workflow/configs/smoke.yaml"
-MANIFEST = "results/manifest.json"
+SMOKE_RESULTS = "results-smoke"  # the smoke config's results_dir
+MANIFEST = f"{SMOKE_RESULTS}/manifest.json"
 RERUN = str(Path(sys.executable).with_name("rerun"))  # installed by rerun-sdk beside python
 
 
@@ -65,10 +66,10 @@ def test_slurm_profile_dry_run_places_jobs(workflow_copy: Path) -> None:
 
 
 def result_files(directory: Path) -> list[Path]:
-    return sorted(p for p in (directory / "results").rglob("*") if p.is_file())
+    return sorted(p for p in (directory / SMOKE_RESULTS).rglob("*") if p.is_file())
 
 
-TABLE = "results/tables/cpd_M100.csv"
+TABLE = f"{SMOKE_RESULTS}/tables/cpd_M100.csv"
 UPSTREAM = {"train_expert", "select_expert", "sample_demos", "evaluate_expert"}
 
 
@@ -83,9 +84,11 @@ def smoke_tree(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 @pytest.mark.slow
 def test_smoke_builds_every_result_with_provenance(smoke_tree: Path) -> None:
-    results = smoke_tree / "results"
+    results = smoke_tree / SMOKE_RESULTS
     config = load_config(smoke_tree / SMOKE)
-    assert not list(results.glob("experts/*/*.ckpt"))
+    assert not (smoke_tree / "results").exists()  # the default scale's tree is untouched
+    for pointer in results.glob("experts/*/*.ckpt/latest.json"):
+        assert json.loads(pointer.read_text())["steps"] == config["ppo"]["total_timesteps"]
     for name in config["objects"]:
         selection = json.loads((results / "experts" / name / "selected.json").read_text())
         assert selection["seed"] in config["expert_seeds"]
@@ -109,7 +112,11 @@ def test_smoke_builds_every_result_with_provenance(smoke_tree: Path) -> None:
     assert [row.split(",")[0] for row in table[1:]] == [*config["objects"], "Avg"]
 
     manifest = json.loads((results / "manifest.json").read_text())["files"]
-    made = [p for p in result_files(smoke_tree) if p.name != "manifest.json"]
+    made = [
+        p
+        for p in result_files(smoke_tree)
+        if p.name != "manifest.json" and ".ckpt" not in p.parent.parent.name + p.parent.name
+    ]
     assert sorted(manifest) == sorted(str(p.relative_to(smoke_tree)) for p in made)
     for path, entry in manifest.items():
         assert entry["sha256"] == sha256_file(smoke_tree / path)
@@ -162,8 +169,8 @@ def test_smoke_table_is_byte_identical_when_rebuilt_from_scratch(
     assert result.returncode == 0, result.stdout[-5000:]
     assert (fresh / TABLE).read_bytes() == (smoke_tree / TABLE).read_bytes()
     for name in load_config(smoke_tree / SMOKE)["objects"]:
-        first = load_demos(smoke_tree / "results" / "demos" / f"{name}.h5")
-        again = load_demos(fresh / "results" / "demos" / f"{name}.h5")
+        first = load_demos(smoke_tree / SMOKE_RESULTS / "demos" / f"{name}.h5")
+        again = load_demos(fresh / SMOKE_RESULTS / "demos" / f"{name}.h5")
         assert (first.obs == again.obs).all() and (first.actions == again.actions).all()
 
 

@@ -3,6 +3,9 @@
 # PPO as the authors ran it: 5 environments x 20000 steps per rollout, 4e6 steps
 # in all per expert, 20 seeds per object; the authors' substep of 0.0002 s.
 
+results_dir: results-paper
+logs_dir: logs/paper
+
 objects: [cube, rect, bunny, cross, teddy]
 expert_seeds: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19]
 

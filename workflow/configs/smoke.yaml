@@ -2,6 +2,9 @@
 # (CI runs it). Results are meaningless; only the plumbing is exercised.
 #   snakemake -j2 results/tables/cpd_M100.csv --configfile workflow/configs/smoke.yaml
 
+results_dir: results-smoke
+logs_dir: logs/smoke
+
 objects: [cube, rect]
 expert_seeds: [0, 1]
 

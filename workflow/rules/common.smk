@@ -13,6 +13,17 @@ from cpd.provenance import canonical, code_hash
 CONFIG = Config.from_dict(config)
 
 
+# Each scale writes its own tree (results_dir, logs_dir), so running one scale
+# never replaces another's results.
+RESULTS = config["results_dir"]
+LOGS = config["logs_dir"]
+
+
+def result(path):
+    """The path of a result inside this config's results directory."""
+    return f"{RESULTS}/{path}"
+
+
 wildcard_constraints:
     object=r"[a-z][a-z0-9]*",
     seed=r"\d+",
@@ -44,7 +55,7 @@ SECTION = {name: canonical(config[name]) for name in ("physics", "ppo", "demos",
 
 
 EXPERT = {
-    name: f"results/experts/{{object}}/seed{{seed}}/{name}{suffix}"
+    name: result(f"experts/{{object}}/seed{{seed}}/{name}{suffix}")
     for name, suffix in (
         ("best_model", ".zip"),
         ("final_model", ".zip"),
@@ -52,25 +63,25 @@ EXPERT = {
         ("meta", ".json"),
     )
 }
-EXPERT_CHECKPOINTS = "results/experts/{object}/seed{seed}.ckpt"
+EXPERT_CHECKPOINTS = result("experts/{object}/seed{seed}.ckpt")
 SELECTED = {
-    "selection": "results/experts/{object}/selected.json",
-    "model": "results/experts/{object}/selected_model.zip",
+    "selection": result("experts/{object}/selected.json"),
+    "model": result("experts/{object}/selected_model.zip"),
 }
-DEMOS = "results/demos/{object}.h5"
-RECORDING = "results/recordings/{policy}_{object}.rrd"
-MANIFEST = "results/manifest.json"
+DEMOS = result("demos/{object}.h5")
+RECORDING = result("recordings/{policy}_{object}.rrd")
+MANIFEST = result("manifest.json")
 
 # Which model file each recorded policy name stands for.
 POLICY_MODELS = {"expert": SELECTED["model"]}
 
 
 def log_path(rule_name, pattern):
-    return f"logs/{rule_name}/{pattern}.log"
+    return f"{LOGS}/{rule_name}/{pattern}.log"
 
 
 def benchmark_path(rule_name, pattern):
-    return f"logs/benchmarks/{rule_name}/{pattern}.tsv"
+    return f"{LOGS}/benchmarks/{rule_name}/{pattern}.tsv"
 
 
 def candidates(kind):
@@ -104,9 +115,9 @@ def part1_results():
 REPLAY_STRATEGIES = ["ReplayBR", "ReplayEX", "ReplayRP", "ReplayRPR"]
 BASELINE_STRATEGIES = ["Naive", "Cumulative"]
 CPD_RUN_DIR = {
-    "replay": "results/cpd/{strategy}/M{M}/{loss}/run{run}",
-    "baseline": "results/cpd/{strategy}/{loss}/run{run}",
-    "joint": "results/cpd/Joint/{loss}/run{run}",
+    "replay": result("cpd/{strategy}/M{M}/{loss}/run{run}"),
+    "baseline": result("cpd/{strategy}/{loss}/run{run}"),
+    "joint": result("cpd/Joint/{loss}/run{run}"),
 }
 
 
@@ -146,31 +157,31 @@ POLICY_MODELS.update(
     }
 )
 EXPERT_SCORES = {
-    "scores": "results/experts/{object}/scores.csv",
-    "meta": "results/experts/{object}/scores.json",
+    "scores": result("experts/{object}/scores.csv"),
+    "meta": result("experts/{object}/scores.json"),
 }
 CPD_TABLE = {
-    "table": "results/tables/cpd_M{M}.csv",
-    "markdown": "results/tables/cpd_M{M}.md",
-    "long": "results/tables/cpd_M{M}_long.csv",
-    "metrics": "results/tables/metrics_M{M}.csv",
-    "metrics_markdown": "results/tables/metrics_M{M}.md",
+    "table": result("tables/cpd_M{M}.csv"),
+    "markdown": result("tables/cpd_M{M}.md"),
+    "long": result("tables/cpd_M{M}_long.csv"),
+    "metrics": result("tables/metrics_M{M}.csv"),
+    "metrics_markdown": result("tables/metrics_M{M}.md"),
 }
 LOSS_TABLE = {
-    "table": "results/tables/loss.csv",
-    "markdown": "results/tables/loss.md",
-    "long": "results/tables/loss_long.csv",
+    "table": result("tables/loss.csv"),
+    "markdown": result("tables/loss.md"),
+    "long": result("tables/loss_long.csv"),
 }
 BASELINES_TABLE = {
-    "table": "results/tables/baselines.csv",
-    "markdown": "results/tables/baselines.md",
-    "long": "results/tables/baselines_long.csv",
+    "table": result("tables/baselines.csv"),
+    "markdown": result("tables/baselines.md"),
+    "long": result("tables/baselines_long.csv"),
 }
 FIGURE = {
-    "scores_replay": "results/figures/scores_{strategy}_M{M}.png",
-    "scores_baseline": "results/figures/scores_{strategy}.png",
-    "avg_vs_memory": "results/figures/avg_vs_memory.png",
-    "learning_curves": "results/figures/learning_curves_{object}.png",
+    "scores_replay": result("figures/scores_{strategy}_M{M}.png"),
+    "scores_baseline": result("figures/scores_{strategy}.png"),
+    "avg_vs_memory": result("figures/avg_vs_memory.png"),
+    "learning_curves": result("figures/learning_curves_{object}.png"),
 }
 
 

@@ -6,6 +6,18 @@ description: >-
 type: object
 additionalProperties: false
 properties:
+  results_dir:
+    description: >-
+      Where this config's results go (relative to the working directory). Each
+      scale has its own, so one scale never replaces another's results.
+    type: string
+    pattern: "^[A-Za-z0-9_.-]+(/[A-Za-z0-9_.-]+)*$"
+    default: results
+  logs_dir:
+    description: Where this config's job logs and benchmarks go.
+    type: string
+    pattern: "^[A-Za-z0-9_.-]+(/[A-Za-z0-9_.-]+)*$"
+    default: logs
   objects:
     description: The stream of experiences, in order; one expert per object.
     type: array
