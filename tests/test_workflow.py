@@ -181,3 +181,21 @@ def test_readme_front_door_matches_ci() -> None:
     assert run.endswith("snakemake -j2 results/tables/cpd_M100.csv") and ".venv" in run
     assert test.endswith("pytest")
     assert test in (REPO / ".ci" / "run").read_text().splitlines()
+
+
+@pytest.mark.parametrize(
+    ("target", "message"),
+    [
+        ("results/tables/cpd_M7.csv", "M '7' is not in the config's memory_sizes (100)"),
+        (
+            "results/experts/sphere/seed0/meta.json",
+            "object 'sphere' is not in the config's objects",
+        ),
+        ("results/experts/cube/seed9/meta.json", "seed '9' is not in the config's expert_seeds"),
+    ],
+)
+def test_targets_outside_the_config_are_refused(workflow_copy: Path, target: str, message: str):
+    result = snakemake(workflow_copy, "-n", target)
+    assert result.returncode != 0
+    assert message in result.stdout
+    assert "Job stats" not in result.stdout

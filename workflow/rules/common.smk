@@ -298,3 +298,28 @@ def missing_inputs(wildcards, input):
     as soon as an input is missing, and the job reruns with its producers.
     """
     return sorted(path for path in input if not os.path.exists(path))
+
+
+def configured(wildcards):
+    """No files: refuses a target whose wildcards name values outside the config.
+
+    Without it, results/tables/cpd_M7.csv would build although 7 is not in
+    memory_sizes. Runs as an input function, so the refusal comes while the
+    DAG is built, before any job.
+    """
+    allowed = {
+        "object": ("objects", list(CONFIG.objects)),
+        "seed": ("expert_seeds", [str(s) for s in CONFIG.expert_seeds]),
+        "M": ("memory_sizes", [str(m) for m in CONFIG.memory_sizes]),
+        "strategy": ("strategies", list(CONFIG.strategies)),
+        "loss": ("losses or distill.loss", sorted({*CONFIG.losses, CONFIG.distill.loss})),
+        "run": ("runs", [str(r) for r in range(CONFIG.runs)]),
+    }
+    for name, value in wildcards.items():
+        if name in allowed and value not in allowed[name][1]:
+            key, values = allowed[name]
+            raise ValueError(
+                f"{name} {value!r} is not in the config's {key} ({', '.join(values)}); "
+                f"add it to {key} or ask for a target within them"
+            )
+    return []

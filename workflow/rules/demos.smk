@@ -3,6 +3,7 @@
 
 rule sample_demos:
     input:
+        configured,
         **SELECTED,
     output:
         DEMOS,

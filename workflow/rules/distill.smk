@@ -5,6 +5,7 @@
 
 rule distill_replay:
     input:
+        configured,
         demos=expand(DEMOS, object=CONFIG.objects),
     output:
         **CPD_RUN["replay"],
@@ -35,6 +36,7 @@ rule distill_replay:
 
 rule distill_baseline:
     input:
+        configured,
         demos=expand(DEMOS, object=CONFIG.objects),
     output:
         **CPD_RUN["baseline"],
@@ -65,6 +67,7 @@ rule distill_baseline:
 
 rule distill_joint:
     input:
+        configured,
         demos=expand(DEMOS, object=CONFIG.objects),
     output:
         **CPD_RUN["joint"],
@@ -93,6 +96,7 @@ rule distill_joint:
 
 rule evaluate_expert:
     input:
+        configured,
         **SELECTED,
     output:
         **EXPERT_SCORES,

@@ -2,6 +2,8 @@
 
 
 rule train_expert:
+    input:
+        configured,
     output:
         **EXPERT,
     params:
@@ -26,6 +28,7 @@ rule train_expert:
 
 rule select_expert:
     input:
+        configured,
         metas=candidates("meta"),
         models=candidates("best_model"),
     output:

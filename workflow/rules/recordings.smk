@@ -3,6 +3,7 @@
 
 rule record_rollout:
     input:
+        configured,
         model=policy_model,
     output:
         RECORDING,

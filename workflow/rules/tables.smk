@@ -5,6 +5,7 @@
 
 rule table_cpd:
     input:
+        configured,
         unpack(cpd_table_inputs),
     output:
         table=report(
@@ -45,6 +46,7 @@ rule table_cpd:
 
 rule table_loss:
     input:
+        configured,
         **loss_table_inputs(),
     output:
         table=report(
@@ -76,6 +78,7 @@ rule table_loss:
 
 rule table_baselines:
     input:
+        configured,
         **baselines_table_inputs(),
     output:
         table=report(
@@ -108,6 +111,7 @@ rule table_baselines:
 
 rule figure_scores_replay:
     input:
+        configured,
         scores=figure_score_runs,
     output:
         report(
@@ -140,6 +144,7 @@ rule figure_scores_replay:
 
 rule figure_scores_baseline:
     input:
+        configured,
         scores=figure_score_runs,
     output:
         report(
@@ -172,6 +177,7 @@ rule figure_scores_baseline:
 
 rule figure_avg_vs_memory:
     input:
+        configured,
         **avg_vs_memory_inputs(),
     output:
         report(
@@ -204,6 +210,7 @@ rule figure_avg_vs_memory:
 
 rule figure_learning_curves:
     input:
+        configured,
         curves=candidates("evaluations"),
     output:
         report(
