@@ -14,10 +14,12 @@ episodes (common random numbers). Every seed is a 32-bit word drawn from
 - student weights: ``derive_seed(run, 0)``;
 - strategy RNG (which transitions enter the memory): ``derive_seed(run, 1)``;
 - trainer (minibatch order) on experience ``i``: ``derive_seed(run, 2, i)``;
-- evaluation after experience ``i``: ``derive_seed(eval.seed, 3, run, i)``, the same on
-  every object of that row, passed to ``cpd.evaluate`` which resets episode ``k`` with
-  its ``k``-th episode seed (``cpd.evaluate.episode_seeds``);
-- expert evaluation (the tables' reference row): ``derive_seed(eval.seed, 4)``.
+- evaluation, after every experience of every run and of the experts (the tables'
+  reference row): ``derive_seed(eval.seed, 4)``, passed to ``cpd.evaluate`` which resets
+  episode ``k`` with its ``k``-th episode seed (``cpd.evaluate.episode_seeds``). Common
+  random numbers: every row S[i, .] and the expert scores are measured on the same
+  episodes, so with start-pose noise a difference between rows (forgetting, backward
+  transfer) is the student's, not the episodes'.
 """
 
 from __future__ import annotations
@@ -85,7 +87,8 @@ TRAIN_LOG_COLUMNS = (
 EXPERT_SCORE_COLUMNS = ("object", "episode", "reset_seed", "return", "score", "length")
 """Columns of an expert's ``scores.csv``: one row per evaluation episode, score in degrees."""
 
-_STUDENT_STREAM, _STRATEGY_STREAM, _TRAINER_STREAM, _EVAL_STREAM, _EXPERT_STREAM = range(5)
+# Stream 3 (per-row evaluation seeds) is retired: every row uses the expert stream.
+_STUDENT_STREAM, _STRATEGY_STREAM, _TRAINER_STREAM, _EXPERT_STREAM = 0, 1, 2, 4
 
 
 def derive_seed(entropy: int, *key: int) -> int:
@@ -115,9 +118,7 @@ class RunSeeds:
             student=derive_seed(run, _STUDENT_STREAM),
             strategy=derive_seed(run, _STRATEGY_STREAM),
             trainer=tuple(derive_seed(run, _TRAINER_STREAM, i) for i in range(n_experiences)),
-            evaluation=tuple(
-                derive_seed(eval_seed, _EVAL_STREAM, run, i) for i in range(n_experiences)
-            ),
+            evaluation=tuple(expert_evaluation_seed(eval_seed) for _ in range(n_experiences)),
         )
 
 

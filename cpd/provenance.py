@@ -12,6 +12,7 @@ import hashlib
 import json
 import logging
 import os
+import subprocess
 import sys
 import tempfile
 from collections.abc import Iterable, Iterator, Mapping
@@ -198,13 +199,52 @@ def write_json(path: str | os.PathLike[str], value: Any) -> None:
         tmp.write_text(json.dumps(value, indent=2, sort_keys=True) + "\n")
 
 
-def write_manifest(path: str | os.PathLike[str], files: Iterable[str | os.PathLike[str]]) -> None:
-    """Write a JSON manifest mapping each file to its sha256 and size in bytes."""
+def git_state(directory: str | os.PathLike[str] = ".") -> dict[str, Any]:
+    """The commit checked out in ``directory`` and whether its tree had changes."""
+
+    def git(*args: str) -> str:
+        return subprocess.run(
+            ["git", *args], cwd=directory, capture_output=True, text=True, check=True
+        ).stdout.strip()
+
+    try:
+        return {"commit": git("rev-parse", "HEAD"), "dirty": bool(git("status", "--porcelain"))}
+    except (OSError, subprocess.CalledProcessError):
+        return {"commit": None, "dirty": None}
+
+
+def write_manifest(
+    path: str | os.PathLike[str],
+    files: Iterable[str | os.PathLike[str]],
+    config: Mapping[str, Any] | None = None,
+) -> None:
+    """Write a JSON manifest: each file's sha256 and size, and what made the tree.
+
+    ``config`` (the whole workflow config) goes in with its hash, beside the
+    commit of the working directory and whether it was dirty.
+    """
     entries = {
         os.fspath(f): {"sha256": sha256_file(f), "bytes": os.path.getsize(f)}
         for f in sorted(files, key=os.fspath)
     }
-    write_json(path, {"files": entries})
+    made_by: dict[str, Any] = {**git_state(), "versions": package_versions()}
+    if config is not None:
+        made_by |= {"config": canonical(config), "config_hash": config_hash(config)}
+        made_by["results_dir"] = config.get("results_dir")
+    write_json(path, {"files": entries, **made_by})
+
+
+def write_table_provenance(
+    path: str | os.PathLike[str],
+    stage: str,
+    settings: Mapping[str, Any],
+    code: str,
+    inputs: Iterable[str | os.PathLike[str]],
+) -> None:
+    """A table's provenance sidecar: the settings it used and the sha256 of every input."""
+    write_json(
+        path, {"provenance": make_provenance(stage, settings, code, inputs=inputs).to_dict()}
+    )
 
 
 def log_to(path: str | os.PathLike[str], level: int = logging.INFO) -> None:

@@ -53,11 +53,13 @@ def avg_row(scores: np.ndarray) -> float:
 
 
 def forgetting(scores: np.ndarray) -> np.ndarray:
-    """Per object ``j`` seen before the last experience: best score on it after
-    experiences ``j..last-1`` minus its final score. Shape (n_experiences - 1,), degrees."""
+    """Per object ``j`` seen before the last experience: its best score after any
+    earlier experience ``l < last`` minus its final score (Chaudhry et al. 2018;
+    an object can score before it is trained on, by transfer). Shape
+    (n_experiences - 1,), degrees."""
     matrix = _matrix(scores)
     last = matrix.shape[0] - 1
-    return np.array([matrix[j:last, j].max() - matrix[last, j] for j in range(last)])
+    return np.array([matrix[:last, j].max() - matrix[last, j] for j in range(last)])
 
 
 def backward_transfer(scores: np.ndarray) -> float:

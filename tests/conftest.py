@@ -16,6 +16,9 @@ from cpd.config import Config, validate_config
 REPO = Path(__file__).resolve().parents[1]
 SNAKEMAKE = [sys.executable, "-m", "snakemake"]
 WORKFLOW_FILES = ("Snakefile", "config.yaml", "workflow")
+SMOKE = "workflow/configs/smoke.yaml"
+SMOKE_RESULTS = "results-smoke"  # the smoke config's results_dir
+MANIFEST = f"{SMOKE_RESULTS}/manifest.json"
 
 
 @pytest.fixture(scope="session")
@@ -58,3 +61,12 @@ def snakemake(directory: Path, *args: str, timeout: float = 120) -> subprocess.C
         timeout=timeout,
         check=False,
     )
+
+
+@pytest.fixture(scope="session")
+def smoke_tree(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A workflow copy on which the smoke config has built every result (read-only use)."""
+    directory = copy_workflow(tmp_path_factory.mktemp("smoke"))
+    result = snakemake(directory, "-j2", MANIFEST, "--configfile", SMOKE, timeout=1500)
+    assert result.returncode == 0, result.stdout[-5000:]
+    return directory

@@ -209,11 +209,11 @@ def test_seeds_derive_from_run_and_experience() -> None:
     first, second = RunSeeds.derive(0, 3, eval_seed=0), RunSeeds.derive(1, 3, eval_seed=0)
     assert first == RunSeeds.derive(0, 3, eval_seed=0)
     assert first.student != second.student and first.strategy != second.strategy
-    assert len(set(first.trainer)) == 3 and len(set(first.evaluation)) == 3
-    assert set(first.evaluation).isdisjoint(second.evaluation)
+    assert len(set(first.trainer)) == 3
+    # Common random numbers: every row of every run and the experts share episodes.
+    assert first.evaluation == second.evaluation == (expert_evaluation_seed(0),) * 3
     assert RunSeeds.derive(0, 3, eval_seed=1).evaluation != first.evaluation
     assert RunSeeds.derive(0, 3, eval_seed=1).student == first.student
-    assert expert_evaluation_seed(0) not in first.evaluation
 
 
 def test_scores_round_trip_bytes(tmp_path: Path) -> None:

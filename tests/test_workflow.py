@@ -10,15 +10,12 @@ import time
 from pathlib import Path
 
 import pytest
-from conftest import REPO, copy_workflow, snakemake
+from conftest import MANIFEST, REPO, SMOKE, SMOKE_RESULTS, copy_workflow, snakemake
 
 from cpd.config import load_config
 from cpd.demos import load_demos, read_provenance
 from cpd.provenance import sha256_file
 
-SMOKE = "workflow/configs/smoke.yaml"
-SMOKE_RESULTS = "results-smoke"  # the smoke config's results_dir
-MANIFEST = f"{SMOKE_RESULTS}/manifest.json"
 RERUN = str(Path(sys.executable).with_name("rerun"))  # installed by rerun-sdk beside python
 
 
@@ -71,15 +68,6 @@ def result_files(directory: Path) -> list[Path]:
 
 TABLE = f"{SMOKE_RESULTS}/tables/cpd_M100.csv"
 UPSTREAM = {"train_expert", "select_expert", "sample_demos", "evaluate_expert"}
-
-
-@pytest.fixture(scope="module")
-def smoke_tree(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """A workflow copy on which the smoke config has built every result."""
-    directory = copy_workflow(tmp_path_factory.mktemp("smoke"))
-    result = snakemake(directory, "-j2", MANIFEST, "--configfile", SMOKE, timeout=1500)
-    assert result.returncode == 0, result.stdout[-5000:]
-    return directory
 
 
 @pytest.mark.slow

@@ -166,16 +166,19 @@ CPD_TABLE = {
     "long": result("tables/cpd_M{M}_long.csv"),
     "metrics": result("tables/metrics_M{M}.csv"),
     "metrics_markdown": result("tables/metrics_M{M}.md"),
+    "provenance": result("tables/cpd_M{M}.json"),
 }
 LOSS_TABLE = {
     "table": result("tables/loss.csv"),
     "markdown": result("tables/loss.md"),
     "long": result("tables/loss_long.csv"),
+    "provenance": result("tables/loss.json"),
 }
 BASELINES_TABLE = {
     "table": result("tables/baselines.csv"),
     "markdown": result("tables/baselines.md"),
     "long": result("tables/baselines_long.csv"),
+    "provenance": result("tables/baselines.json"),
 }
 FIGURE = {
     "scores_replay": result("figures/scores_{strategy}_M{M}.png"),

@@ -17,6 +17,7 @@ rule table_cpd:
         ),
         markdown=CPD_TABLE["markdown"],
         long=CPD_TABLE["long"],
+        provenance=CPD_TABLE["provenance"],
         metrics=report(
             CPD_TABLE["metrics"],
             caption="../report/table_metrics.rst",
@@ -58,6 +59,7 @@ rule table_loss:
         ),
         markdown=LOSS_TABLE["markdown"],
         long=LOSS_TABLE["long"],
+        provenance=LOSS_TABLE["provenance"],
     params:
         missing=missing_inputs,
         losses=list(CONFIG.losses),
@@ -90,6 +92,7 @@ rule table_baselines:
         ),
         markdown=BASELINES_TABLE["markdown"],
         long=BASELINES_TABLE["long"],
+        provenance=BASELINES_TABLE["provenance"],
     params:
         missing=missing_inputs,
         strategies=BASELINE_STRATEGIES,

@@ -2,7 +2,7 @@
 cpd.tables.baselines_table."""
 
 from cpd.continual import read_expert_scores, read_score_runs
-from cpd.provenance import log_to
+from cpd.provenance import log_to, write_table_provenance
 from cpd.tables import baselines_table, baselines_table_long, write_csv, write_markdown
 
 log_to(snakemake.log[0])
@@ -14,3 +14,10 @@ table = baselines_table(scores, experts, stream)
 write_csv(table, output.table)
 write_markdown(table, output.markdown)
 write_csv(baselines_table_long(scores, stream), output.long)
+write_table_provenance(
+    output.provenance,
+    "table_baselines",
+    {"strategies": snakemake.params.strategies, "stream": snakemake.params.stream},
+    snakemake.params.code,
+    [path for path in snakemake.input if path],
+)

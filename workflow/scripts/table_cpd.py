@@ -2,7 +2,7 @@
 see cpd.tables.cpd_table and cpd.tables.metrics_table."""
 
 from cpd.continual import read_expert_scores, read_score_runs
-from cpd.provenance import log_to
+from cpd.provenance import log_to, write_table_provenance
 from cpd.tables import cpd_table, cpd_table_long, metrics_table, write_csv, write_markdown
 
 log_to(snakemake.log[0])
@@ -17,3 +17,14 @@ write_csv(cpd_table_long(scores, stream), output.long)
 metrics = metrics_table(scores, stream, experts)
 write_csv(metrics, output.metrics)
 write_markdown(metrics, output.metrics_markdown)
+write_table_provenance(
+    output.provenance,
+    "table_cpd",
+    {
+        "strategies": snakemake.params.strategies,
+        "stream": snakemake.params.stream,
+        "loss": snakemake.params.loss,
+    },
+    snakemake.params.code,
+    [path for path in snakemake.input if path],
+)

@@ -2,7 +2,7 @@
 cpd.tables.loss_table."""
 
 from cpd.continual import read_expert_scores, read_score_runs
-from cpd.provenance import log_to
+from cpd.provenance import log_to, write_table_provenance
 from cpd.tables import loss_table, loss_table_long, write_csv, write_markdown
 
 log_to(snakemake.log[0])
@@ -17,3 +17,10 @@ table = loss_table(joint_scores, experts, stream)
 write_csv(table, output.table)
 write_markdown(table, output.markdown)
 write_csv(loss_table_long(joint_scores, stream), output.long)
+write_table_provenance(
+    output.provenance,
+    "table_loss",
+    {"losses": snakemake.params.losses, "stream": snakemake.params.stream},
+    snakemake.params.code,
+    [path for path in snakemake.input if path],
+)

@@ -3,4 +3,4 @@
 from cpd.provenance import log_to, write_manifest
 
 log_to(snakemake.log[0])
-write_manifest(snakemake.output[0], snakemake.input)
+write_manifest(snakemake.output[0], snakemake.input, snakemake.config)

@@ -1,0 +1,136 @@
+"""The ``cpd`` command: verify a results tree, trace a result's lineage, roll out a policy.
+
+Each subcommand is a thin layer over a library function (``cpd.lineage``,
+``cpd.evaluate``, ``cpd.record``); exit status 0 means clean, 1 a mismatch or
+failure that the message names.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from cpd.lineage import lineage, provenance_of, render, verify
+
+
+def _verify(args: argparse.Namespace) -> int:
+    result = verify(args.results)
+    print(result.report())
+    return 0 if result.ok else 1
+
+
+def _lineage(args: argparse.Namespace) -> int:
+    path = Path(args.artifact)
+    if not path.exists():
+        print(f"cpd lineage: no such file: {path}", file=sys.stderr)
+        return 1
+    print(render(lineage(path, args.root)))
+    return 0
+
+
+def model_physics(model: Path) -> dict[str, Any]:
+    """The physics settings a model was trained or distilled with, from its provenance.
+
+    An expert's zips share their seed's ``meta.json``, a selected expert points
+    at its seed through ``selected.json``, and a student's run ``meta.json``
+    records the physics of its evaluation.
+    """
+    record = provenance_of(model)
+    if record is not None and record.provenance.get("stage") == "select_expert":
+        seed = json.loads(record.source.read_text())["seed"]
+        record = provenance_of(model.parent / f"seed{seed}" / "best_model.zip")
+    physics = None if record is None else record.provenance.get("config", {}).get("physics")
+    if physics is None:
+        raise ValueError(
+            f"{model}: no recorded physics (expected the meta.json of an expert or a "
+            "continual run beside it); pass --bullet-time-step etc. explicitly"
+        )
+    return dict(physics)
+
+
+def _rollout(args: argparse.Namespace) -> int:
+    from cpd.config import PhysicsConfig
+    from cpd.evaluate import evaluate_policy
+    from cpd.experts import load_expert
+    from cpd.record import record_rollout
+
+    model = Path(args.model)
+    if not model.is_file():
+        print(f"cpd rollout: no such model: {model}", file=sys.stderr)
+        return 1
+    physics = model_physics(model)
+    for key in ("bullet_time_step", "solver_iterations", "init_noise"):
+        if getattr(args, key) is not None:
+            physics[key] = getattr(args, key)
+    config = PhysicsConfig.from_dict(physics)
+    print(f"physics: {json.dumps(physics, sort_keys=True)}")
+    stats = evaluate_policy(load_expert(model), args.object, config, args.episodes, args.seed)
+    for i, score in enumerate(stats.scores):
+        print(f"episode {i}: score {score:.2f} deg, return {stats.returns[i]:.1f}")
+    print(f"mean score {stats.mean_score:.2f} deg over {args.episodes} episodes")
+    if args.record is not None:
+        summary = record_rollout(model, args.object, args.record, seed=args.seed, **physics)
+        print(f"recorded {args.record} (score {summary.score_deg:.2f} deg)")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="cpd",
+        description="Verify a results tree, trace a result's lineage, roll out a policy.",
+    )
+    commands = parser.add_subparsers(dest="command", required=True)
+
+    check = commands.add_parser(
+        "verify",
+        help="check a results tree against its manifest",
+        description="Re-hash every file listed in RESULTS/manifest.json, list missing, changed "
+        "and unexpected files, and check every artifact's recorded upstream sha256 against "
+        "the file it names. Reads only; exits 1 on any mismatch.",
+    )
+    check.add_argument("results", nargs="?", default="results", help="results directory")
+    check.set_defaults(run=_verify)
+
+    trace = commands.add_parser(
+        "lineage",
+        help="the artifacts that made a result",
+        description="Print the tree of artifacts behind ARTIFACT (table -> runs -> "
+        "demonstrations -> expert) with stage, config hash, code hash, seed and sha256.",
+    )
+    trace.add_argument("artifact")
+    trace.add_argument("--root", default=".", help="workflow directory the paths start from")
+    trace.set_defaults(run=_lineage)
+
+    roll = commands.add_parser(
+        "rollout",
+        help="roll out an expert or student",
+        description="Evaluate MODEL.zip (deterministic actions) on OBJECT with the physics "
+        "its provenance records; with --record, also write one episode as a rerun .rrd.",
+    )
+    roll.add_argument("model")
+    roll.add_argument("--object", required=True)
+    roll.add_argument("--episodes", type=int, default=1)
+    roll.add_argument("--seed", type=int, default=0, help="reset seed of the first episode")
+    roll.add_argument("--record", type=Path, help="write a recording of one episode here")
+    roll.add_argument("--bullet-time-step", type=float, help="override the recorded substep")
+    roll.add_argument("--solver-iterations", type=int, help="override the recorded iterations")
+    roll.add_argument("--init-noise", type=float, help="override the recorded start noise")
+    roll.set_defaults(run=_rollout)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.run(args)
+    except (FileNotFoundError, ValueError, PermissionError) as error:
+        print(f"cpd {args.command}: {error}", file=sys.stderr)
+        return 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

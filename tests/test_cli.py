@@ -1,0 +1,92 @@
+"""The ``cpd`` command on a real smoke tree: verify, lineage, rollout."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from conftest import SMOKE_RESULTS
+
+from cpd.cli import main, model_physics
+from cpd.lineage import lineage, render, verify
+
+CPD = str(Path(sys.executable).with_name("cpd"))  # the console script beside python
+
+
+def test_help_names_every_subcommand() -> None:
+    result = subprocess.run([CPD, "--help"], capture_output=True, text=True, check=True)
+    for command in ("verify", "lineage", "rollout"):
+        assert command in result.stdout
+
+
+@pytest.fixture
+def tree_copy(smoke_tree: Path, tmp_path: Path) -> Path:
+    """A private copy of the smoke results to tamper with."""
+    copy = tmp_path / "tree"
+    shutil.copytree(smoke_tree / SMOKE_RESULTS, copy / SMOKE_RESULTS)
+    return copy
+
+
+@pytest.mark.slow
+def test_verify_passes_on_a_clean_tree_and_names_each_fault(tree_copy: Path) -> None:
+    results = tree_copy / SMOKE_RESULTS
+    clean = verify(results)
+    assert clean.ok and clean.checked > 50, clean.report()
+    manifest = json.loads((results / "manifest.json").read_text())
+    assert manifest["config"]["results_dir"] == SMOKE_RESULTS and len(manifest["config_hash"]) == 64
+    assert {"commit", "dirty"} <= set(manifest)
+
+    table = results / "tables" / "cpd_M100.csv"
+    table.write_text(table.read_text() + "\n")
+    (results / "tables" / "extra.csv").write_text("x\n")
+    (results / "recordings" / "expert_cube.rrd").unlink()
+    demos = results / "demos" / "cube.h5"
+    demos.write_bytes(demos.read_bytes())  # same bytes: not a fault
+    model = results / "experts" / "cube" / "selected_model.zip"
+    model.write_bytes(model.read_bytes() + b"\0")  # demos were made from other bytes
+
+    found = verify(results)
+    assert not found.ok
+    assert set(found.changed) == {
+        f"{SMOKE_RESULTS}/tables/cpd_M100.csv",
+        f"{SMOKE_RESULTS}/experts/cube/selected_model.zip",
+    }
+    assert found.unexpected == [f"{SMOKE_RESULTS}/tables/extra.csv"]
+    assert found.missing == [f"{SMOKE_RESULTS}/recordings/expert_cube.rrd"]
+    assert any("demos/cube.h5" in s and "selected_model.zip" in s for s in found.stale_inputs)
+    assert main(["verify", str(results)]) == 1
+
+
+@pytest.mark.slow
+def test_lineage_of_a_table_reaches_runs_demos_and_experts(smoke_tree: Path) -> None:
+    tree = lineage(f"{SMOKE_RESULTS}/tables/cpd_M100.csv", smoke_tree)
+    assert tree.stage == "table_cpd" and tree.sha256
+    runs = [child for child in tree.children if child.stage == "distill"]
+    assert len(runs) >= 6  # one per strategy (runs: 1 in the smoke config)
+    first_demos = next(child for child in runs[0].children if child.path.endswith("cube.h5"))
+    assert first_demos.stage == "sample_demos" and first_demos.seed == 0
+    # selected.json and selected_model.zip share one record, expanded once.
+    selected = next(c for c in first_demos.children if c.stage == "select_expert" and c.children)
+    experts = [c for c in selected.children if c.stage == "train_expert"]
+    assert experts and all(c.config_hash and c.code_hash for c in experts)
+    text = render(tree)
+    assert "(inputs shown above)" in text  # later runs share the demonstrations
+
+
+@pytest.mark.slow
+def test_rollout_uses_the_recorded_physics(smoke_tree: Path, tmp_path: Path, capsys) -> None:
+    results = smoke_tree / SMOKE_RESULTS
+    expert = results / "experts" / "cube" / "selected_model.zip"
+    student = results / "cpd" / "Naive" / "kl" / "run0" / "student.zip"
+    for model in (expert, student):
+        assert model_physics(model)["bullet_time_step"] == 0.001
+    out = tmp_path / "student.rrd"
+    assert main(["rollout", str(student), "--object", "rect", "--record", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert '"bullet_time_step": 0.001' in printed and "mean score" in printed
+    assert out.is_file() and out.stat().st_size > 0
+    assert main(["rollout", str(tmp_path / "none.zip"), "--object", "cube"]) == 1
