@@ -1,4 +1,5 @@
-"""The ``cpd`` command: verify a results tree, trace a result's lineage, roll out a policy.
+"""The ``cpd`` command: verify a results tree, trace a result's lineage, roll out a policy,
+prune the output cache.
 
 Each subcommand is a thin layer over a library function (``cpd.lineage``,
 ``cpd.evaluate``, ``cpd.record``); exit status 0 means clean, 1 a mismatch or
@@ -78,6 +79,18 @@ def _rollout(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cache_prune(args: argparse.Namespace) -> int:
+    from cpd.cache import CACHE_ENV, OutputCache
+
+    cache = OutputCache.from_environment()
+    if cache is None:
+        print(f"cpd cache: the cache is off (${CACHE_ENV}=off)")
+        return 0
+    removed, freed = cache.prune(args.older_than)
+    print(f"{cache.directory}: removed {removed} entries, {freed / 1e6:.1f} MB")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="cpd",
@@ -120,6 +133,22 @@ def build_parser() -> argparse.ArgumentParser:
     roll.add_argument("--solver-iterations", type=int, help="override the recorded iterations")
     roll.add_argument("--init-noise", type=float, help="override the recorded start noise")
     roll.set_defaults(run=_rollout)
+
+    cache = commands.add_parser(
+        "cache",
+        help="manage the output cache",
+        description="The content-addressed cache of job outputs ($CPD_CACHE, default "
+        "~/.cache/cpd; CPD_CACHE=off disables it).",
+    )
+    cache_commands = cache.add_subparsers(dest="cache_command", required=True)
+    prune = cache_commands.add_parser(
+        "prune",
+        help="delete entries not used for a while",
+        description="Delete cache "
+        "entries not restored or stored for --older-than days (0: everything).",
+    )
+    prune.add_argument("--older-than", type=float, required=True, metavar="DAYS")
+    prune.set_defaults(run=_cache_prune)
     return parser
 
 

@@ -227,7 +227,7 @@ def lineage(
     node.code_hash = provenance.get("code_hash")
     node.seed = provenance.get("seed")
     if key in seen:
-        node.seen_before = True
+        node.seen_before = bool(record.inputs)
         return node
     seen.add(key)
     node.children = [lineage(upstream, root, seen) for upstream in sorted(record.inputs)]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import shutil
 import subprocess
 import sys
@@ -11,6 +12,7 @@ from typing import Any
 
 import pytest
 
+from cpd.cache import CACHE_ENV
 from cpd.config import Config, validate_config
 
 REPO = Path(__file__).resolve().parents[1]
@@ -50,10 +52,17 @@ def workflow_copy(tmp_path: Path) -> Path:
     return copy_workflow(tmp_path)
 
 
-def snakemake(directory: Path, *args: str, timeout: float = 120) -> subprocess.CompletedProcess:
-    """Run Snakemake in ``directory``; stdout and stderr together in ``.stdout``."""
+def snakemake(
+    directory: Path, *args: str, timeout: float = 120, cache: Path | str = "off"
+) -> subprocess.CompletedProcess:
+    """Run Snakemake in ``directory``; stdout and stderr together in ``.stdout``.
+
+    The output cache is off unless ``cache`` names one: a test that builds
+    results must compute them, not find them in the user's cache.
+    """
     return subprocess.run(
         [*SNAKEMAKE, *args],
+        env={**os.environ, CACHE_ENV: str(cache)},
         cwd=directory,
         stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT,

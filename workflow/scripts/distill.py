@@ -4,24 +4,31 @@ from pathlib import Path
 
 import torch
 
+from cpd.cache import run_cached
 from cpd.config import EvalConfig, PhysicsConfig
 from cpd.continual import distill_config_for, run_stream
 from cpd.provenance import log_to
 
 log_to(snakemake.log[0])
-torch.set_num_threads(1)
-params = snakemake.params
-memory_size = None if params.memory_size is None else int(params.memory_size)
-loss = snakemake.wildcards.loss
-run_stream(
-    snakemake.input.demos,
-    params.strategy,
-    memory_size,
-    loss,
-    int(snakemake.wildcards.run),
-    distill_config_for(params.strategy, loss, params.distill),
-    EvalConfig.from_dict(params.eval),
-    PhysicsConfig.from_dict(params.physics),
-    Path(snakemake.output.scores).parent,
-    code=params.code,
-)
+
+
+def compute() -> None:
+    torch.set_num_threads(1)
+    params = snakemake.params
+    memory_size = None if params.memory_size is None else int(params.memory_size)
+    loss = snakemake.wildcards.loss
+    run_stream(
+        snakemake.input.demos,
+        params.strategy,
+        memory_size,
+        loss,
+        int(snakemake.wildcards.run),
+        distill_config_for(params.strategy, loss, params.distill),
+        EvalConfig.from_dict(params.eval),
+        PhysicsConfig.from_dict(params.physics),
+        Path(snakemake.output.scores).parent,
+        code=params.code,
+    )
+
+
+run_cached(snakemake, compute)

@@ -5,31 +5,38 @@ from pathlib import Path
 
 import torch
 
+from cpd.cache import run_cached
 from cpd.config import EvalConfig, PhysicsConfig
 from cpd.continual import evaluate_expert, expert_evaluation_seed, write_expert_scores
 from cpd.provenance import log_to, make_provenance, write_json
 
 log_to(snakemake.log[0])
-torch.set_num_threads(1)
-object_name = snakemake.wildcards.object
-eval_config = EvalConfig.from_dict(snakemake.params.eval)
-physics = PhysicsConfig.from_dict(snakemake.params.physics)
-seed = expert_evaluation_seed(eval_config.seed)
-stats = evaluate_expert(snakemake.input.model, object_name, eval_config.episodes, seed, physics)
-write_expert_scores(snakemake.output.scores, object_name, stats, seed)
-provenance = make_provenance(
-    "evaluate_expert",
-    {"object": object_name, "eval": snakemake.params.eval, "physics": snakemake.params.physics},
-    snakemake.params.code,
-    seed=seed,
-    inputs=[snakemake.input.model, snakemake.input.selection],
-)
-selection = json.loads(Path(snakemake.input.selection).read_text())
-write_json(
-    snakemake.output.meta,
-    {
-        "expert_seed": selection["seed"],
-        "summary": stats.summary(),
-        "provenance": provenance.to_dict(),
-    },
-)
+
+
+def compute() -> None:
+    torch.set_num_threads(1)
+    object_name = snakemake.wildcards.object
+    eval_config = EvalConfig.from_dict(snakemake.params.eval)
+    physics = PhysicsConfig.from_dict(snakemake.params.physics)
+    seed = expert_evaluation_seed(eval_config.seed)
+    stats = evaluate_expert(snakemake.input.model, object_name, eval_config.episodes, seed, physics)
+    write_expert_scores(snakemake.output.scores, object_name, stats, seed)
+    provenance = make_provenance(
+        "evaluate_expert",
+        {"object": object_name, "eval": snakemake.params.eval, "physics": snakemake.params.physics},
+        snakemake.params.code,
+        seed=seed,
+        inputs=[snakemake.input.model, snakemake.input.selection],
+    )
+    selection = json.loads(Path(snakemake.input.selection).read_text())
+    write_json(
+        snakemake.output.meta,
+        {
+            "expert_seed": selection["seed"],
+            "summary": stats.summary(),
+            "provenance": provenance.to_dict(),
+        },
+    )
+
+
+run_cached(snakemake, compute)

@@ -2,16 +2,23 @@
 
 import torch
 
+from cpd.cache import run_cached
 from cpd.config import PhysicsConfig, RecordConfig
 from cpd.provenance import log_to
 from cpd.record import record_rollout
 
 log_to(snakemake.log[0])
-torch.set_num_threads(1)
-record_rollout(
-    snakemake.input.model,
-    snakemake.wildcards.object,
-    snakemake.output[0],
-    **PhysicsConfig.from_dict(snakemake.params.physics).env_kwargs(),
-    seed=RecordConfig.from_dict(snakemake.params.record).seed,
-)
+
+
+def compute() -> None:
+    torch.set_num_threads(1)
+    record_rollout(
+        snakemake.input.model,
+        snakemake.wildcards.object,
+        snakemake.output[0],
+        **PhysicsConfig.from_dict(snakemake.params.physics).env_kwargs(),
+        seed=RecordConfig.from_dict(snakemake.params.record).seed,
+    )
+
+
+run_cached(snakemake, compute)

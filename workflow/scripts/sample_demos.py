@@ -6,6 +6,7 @@ from pathlib import Path
 
 import torch
 
+from cpd.cache import run_cached
 from cpd.config import DemosConfig, PhysicsConfig
 from cpd.demos import sample_demos, write_demos
 from cpd.evaluate import make_env
@@ -14,32 +15,42 @@ from cpd.provenance import log_to, make_provenance, sha256_file
 from cpd.sim import EPISODE_STEPS
 
 log_to(snakemake.log[0])
-torch.set_num_threads(1)
-object_name = snakemake.wildcards.object
-demos_config = DemosConfig.from_dict(snakemake.params.demos)
-physics = PhysicsConfig.from_dict(snakemake.params.physics)
-selection = json.loads(Path(snakemake.input.selection).read_text())
-demos = sample_demos(
-    load_expert(snakemake.input.model).policy,
-    functools.partial(make_env, object_name, physics),
-    demos_config.episodes,
-    demos_config.seed,
-    object_name=object_name,
-)
-provenance = make_provenance(
-    "sample_demos",
-    {"object": object_name, "demos": snakemake.params.demos, "physics": snakemake.params.physics},
-    snakemake.params.code,
-    seed=demos_config.seed,
-    inputs=[snakemake.input.model, snakemake.input.selection],
-)
-write_demos(
-    snakemake.output[0],
-    demos,
-    {
-        **provenance.attributes(),
-        "expert_model_sha256": sha256_file(snakemake.input.model),
-        "expert_seed": int(selection["seed"]),
-    },
-    max_episode_steps=EPISODE_STEPS,
-)
+
+
+def compute() -> None:
+    torch.set_num_threads(1)
+    object_name = snakemake.wildcards.object
+    demos_config = DemosConfig.from_dict(snakemake.params.demos)
+    physics = PhysicsConfig.from_dict(snakemake.params.physics)
+    selection = json.loads(Path(snakemake.input.selection).read_text())
+    demos = sample_demos(
+        load_expert(snakemake.input.model).policy,
+        functools.partial(make_env, object_name, physics),
+        demos_config.episodes,
+        demos_config.seed,
+        object_name=object_name,
+    )
+    provenance = make_provenance(
+        "sample_demos",
+        {
+            "object": object_name,
+            "demos": snakemake.params.demos,
+            "physics": snakemake.params.physics,
+        },
+        snakemake.params.code,
+        seed=demos_config.seed,
+        inputs=[snakemake.input.model, snakemake.input.selection],
+    )
+    write_demos(
+        snakemake.output[0],
+        demos,
+        {
+            **provenance.attributes(),
+            "expert_model_sha256": sha256_file(snakemake.input.model),
+            "expert_seed": int(selection["seed"]),
+        },
+        max_episode_steps=EPISODE_STEPS,
+    )
+
+
+run_cached(snakemake, compute)

@@ -2,24 +2,31 @@
 
 from pathlib import Path
 
+from cpd.cache import run_cached
 from cpd.config import PhysicsConfig, PPOConfig
 from cpd.experts import ExpertFiles, train_expert
 from cpd.provenance import log_to, make_provenance
 
 log_to(snakemake.log[0])
-object_name, seed = snakemake.wildcards.object, int(snakemake.wildcards.seed)
-params = snakemake.params
-train_expert(
-    object_name,
-    seed,
-    PPOConfig.from_dict(params.ppo),
-    PhysicsConfig.from_dict(params.physics),
-    ExpertFiles(**{name: Path(path) for name, path in snakemake.output.items()}),
-    Path(params.checkpoint_dir),
-    make_provenance(
-        "train_expert",
-        {"object": object_name, "ppo": params.ppo, "physics": params.physics},
-        params.code,
-        seed=seed,
-    ),
-)
+
+
+def compute() -> None:
+    object_name, seed = snakemake.wildcards.object, int(snakemake.wildcards.seed)
+    params = snakemake.params
+    train_expert(
+        object_name,
+        seed,
+        PPOConfig.from_dict(params.ppo),
+        PhysicsConfig.from_dict(params.physics),
+        ExpertFiles(**{name: Path(path) for name, path in snakemake.output.items()}),
+        Path(params.checkpoint_dir),
+        make_provenance(
+            "train_expert",
+            {"object": object_name, "ppo": params.ppo, "physics": params.physics},
+            params.code,
+            seed=seed,
+        ),
+    )
+
+
+run_cached(snakemake, compute)
