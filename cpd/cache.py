@@ -16,6 +16,7 @@ each is one directory ``{key[:2]}/{key}/``.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import logging
@@ -98,10 +99,8 @@ class OutputCache:
                 shutil.copyfile(output, partial / str(index))
             names = [os.fspath(output) for output in outputs]
             (partial / ENTRY_FILE).write_text(json.dumps({"rule": rule, "outputs": names}))
-            try:
+            with contextlib.suppress(OSError):  # another job stored the same key first
                 partial.rename(entry)
-            except OSError:  # another job stored the same key first
-                pass
         finally:
             shutil.rmtree(partial, ignore_errors=True)
 
