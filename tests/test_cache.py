@@ -50,6 +50,8 @@ def _restored(directory: Path) -> int:
 @pytest.mark.slow
 def test_config_a_then_b_then_a_restores_from_the_cache(tmp_path: Path) -> None:
     cache = tmp_path / "cache"
+    (tmp_path / "checkout1").mkdir()
+    (tmp_path / "checkout2").mkdir()
     first = copy_workflow(tmp_path / "checkout1")
     config_b = yaml.safe_load((first / SMOKE).read_text())
     config_b["distill"]["lr"] = 0.5

@@ -46,6 +46,7 @@ STAGE_MODULES = {
     "evaluate_expert": ["sim", "evaluate.py", "experts.py", "continual.py"],
     "tables": ["continual.py", "tables.py"],
     "figures": ["continual.py", "tables.py", "figures.py"],
+    "paper": ["continual.py", "paper.py", "findings.py", "data/paper_results.csv"],
 }
 CODE = {stage: code_hash(modules) for stage, modules in STAGE_MODULES.items()}
 
@@ -180,6 +181,11 @@ BASELINES_TABLE = {
     "long": result("tables/baselines_long.csv"),
     "provenance": result("tables/baselines.json"),
 }
+PAPER_COMPARISON = {
+    "table": result("tables/paper_comparison.csv"),
+    "markdown": result("tables/paper_comparison.md"),
+    "findings": result("findings.md"),
+}
 FIGURE = {
     "scores_replay": result("figures/scores_{strategy}_M{M}.png"),
     "scores_baseline": result("figures/scores_{strategy}.png"),
@@ -263,6 +269,7 @@ def cpd_results():
         *expand(list(CPD_TABLE.values()), M=CONFIG.memory_sizes),
         *LOSS_TABLE.values(),
         *BASELINES_TABLE.values(),
+        *PAPER_COMPARISON.values(),
         *expand(FIGURE["scores_replay"], strategy=replay, M=CONFIG.memory_sizes),
         *expand(FIGURE["scores_baseline"], strategy=baselines),
         *([FIGURE["avg_vs_memory"]] if replay else []),
@@ -326,3 +333,13 @@ def configured(wildcards):
                 f"add it to {key} or ask for a target within them"
             )
     return []
+
+
+def paper_comparison_inputs():
+    """Every long table (each memory size, losses, baselines) and the experts' scores."""
+    return {
+        **{f"cpd_M{m}": CPD_TABLE["long"].format(M=m) for m in CONFIG.memory_sizes},
+        "loss": LOSS_TABLE["long"],
+        "baselines": BASELINES_TABLE["long"],
+        "experts": expert_scores(),
+    }

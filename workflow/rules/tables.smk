@@ -112,6 +112,42 @@ rule table_baselines:
         "../scripts/table_baselines.py"
 
 
+rule paper_comparison:
+    input:
+        configured,
+        **paper_comparison_inputs(),
+    output:
+        table=PAPER_COMPARISON["table"],
+        markdown=report(
+            PAPER_COMPARISON["markdown"],
+            caption="../report/paper_comparison.rst",
+            category="Against the paper",
+            labels={"table": "paper comparison"},
+        ),
+        findings=report(
+            PAPER_COMPARISON["findings"],
+            caption="../report/findings.rst",
+            category="Against the paper",
+            labels={"table": "findings"},
+        ),
+    params:
+        missing=missing_inputs,
+        memory_sizes=list(CONFIG.memory_sizes),
+        stream=list(CONFIG.objects),
+        code=CODE["paper"],
+    log:
+        log_path("paper_comparison", "paper_comparison"),
+    benchmark:
+        benchmark_path("paper_comparison", "paper_comparison")
+    threads: 1
+    resources:
+        mem_mb=1000,
+    conda:
+        "../envs/cpd.yaml"
+    script:
+        "../scripts/paper_comparison.py"
+
+
 rule figure_scores_replay:
     input:
         configured,

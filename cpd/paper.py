@@ -1,0 +1,108 @@
+"""The paper as data, and every cell we produce placed beside the paper's.
+
+``cpd/data/paper_results.csv`` holds the paper's Tables I-III and the experts'
+scores, one cell per row keyed by (table, key, memory_size, experience,
+object), in the stream's names. :func:`our_cells` reads the same cells from
+the workflow's long tables (mean over runs and 95% bootstrap interval), and
+:func:`compare` joins the two with the ratio ours / paper.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+PAPER_DATA = Path(__file__).resolve().parent / "data" / "paper_results.csv"
+KEYS = ["table", "key", "memory_size", "experience", "object"]
+COMPARISON_COLUMNS = [*KEYS, "paper", "ours", "ci_low", "ci_high", "n_runs", "ratio"]
+
+
+def load_paper(path: str | os.PathLike[str] = PAPER_DATA) -> pd.DataFrame:
+    """The paper's cells; ``memory_size`` as text ("" where a table has none)."""
+    paper = pd.read_csv(path, comment="#", dtype=str, keep_default_na=False)
+    paper["value"] = paper["value"].astype(float)
+    return paper.rename(columns={"value": "paper"})
+
+
+def _long(path: str | os.PathLike[str], table: str, **columns: str) -> pd.DataFrame:
+    """A long table's cells renamed onto the comparison keys (``columns``: ours -> key)."""
+    long = pd.read_csv(path, dtype={c: str for c in columns})
+    cells = long.rename(columns=columns).assign(table=table)
+    for key in KEYS:
+        if key not in cells:
+            cells[key] = ""
+    return cells.rename(columns={"mean": "ours"})[[*KEYS, "ours", "ci_low", "ci_high", "n_runs"]]
+
+
+def our_cells(
+    cpd_long: Mapping[int, str | os.PathLike[str]],
+    loss_long: str | os.PathLike[str],
+    baselines_long: str | os.PathLike[str],
+    expert_scores: Mapping[str, float],
+) -> pd.DataFrame:
+    """Every cell the workflow produced, keyed like :func:`load_paper`."""
+    parts = [
+        _long(loss_long, "loss", loss="key"),
+        _long(baselines_long, "baselines", strategy="key"),
+    ]
+    for memory_size, path in cpd_long.items():
+        cells = _long(path, "cpd", strategy="key")
+        cells["memory_size"] = str(memory_size)
+        parts.append(cells)
+    experts = pd.DataFrame(
+        {
+            "table": "experts",
+            "key": "Expert",
+            "memory_size": "",
+            "experience": "",
+            "object": list(expert_scores),
+            "ours": list(expert_scores.values()),
+            "ci_low": np.nan,
+            "ci_high": np.nan,
+            "n_runs": 1,
+        }
+    )
+    return pd.concat([*parts, experts], ignore_index=True)
+
+
+def compare(paper: pd.DataFrame, ours: pd.DataFrame) -> pd.DataFrame:
+    """Cells present in both, in the paper's order, with ``ratio`` = ours / paper."""
+    joined = paper.merge(ours, on=KEYS, how="inner")
+    joined["ratio"] = np.where(joined["paper"] != 0, joined["ours"] / joined["paper"], np.nan)
+    return joined[COMPARISON_COLUMNS].reset_index(drop=True)
+
+
+def comparison_markdown(comparison: pd.DataFrame) -> str:
+    """One Markdown table per paper table, cells as "ours [ci] / paper (ratio)"."""
+    titles = {
+        "experts": "Experts (degrees)",
+        "loss": "Table I: losses",
+        "baselines": "Table II: Naive and Cumulative",
+        "cpd": "Table III: replay strategies",
+    }
+    sections = []
+    for table, title in titles.items():
+        cells = comparison[comparison["table"] == table]
+        if cells.empty:
+            continue
+        lines = [
+            f"## {title}",
+            "",
+            "| key | M | experience | object | ours [95% CI] | paper | ratio |",
+        ]
+        lines.append("|---|---|---|---|---|---|---|")
+        for cell in cells.itertuples():
+            interval = (
+                f" [{cell.ci_low:.0f}, {cell.ci_high:.0f}]" if np.isfinite(cell.ci_low) else ""
+            )
+            ratio = f"{cell.ratio:.2f}" if np.isfinite(cell.ratio) else "n/a"
+            lines.append(
+                f"| {cell.key} | {cell.memory_size} | {cell.experience} | {cell.object} "
+                f"| {cell.ours:.0f}{interval} | {cell.paper:.0f} | {ratio} |"
+            )
+        sections.append("\n".join(lines))
+    return "# Our results beside the paper's\n\n" + "\n\n".join(sections) + "\n"

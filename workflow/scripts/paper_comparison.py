@@ -1,0 +1,28 @@
+"""Every cell we produce beside the paper's, and the paper's findings checked;
+see cpd.paper and cpd.findings."""
+
+from cpd.continual import read_expert_scores
+from cpd.findings import check_findings, findings_markdown
+from cpd.paper import compare, comparison_markdown, load_paper, our_cells
+from cpd.provenance import atomic_path, log_to
+from cpd.tables import write_csv
+
+log_to(snakemake.log[0])
+stream = snakemake.params.stream
+ours = our_cells(
+    {m: snakemake.input[f"cpd_M{m}"] for m in snakemake.params.memory_sizes},
+    snakemake.input.loss,
+    snakemake.input.baselines,
+    read_expert_scores(stream, snakemake.input.experts),
+)
+comparison = compare(load_paper(), ours)
+write_csv(comparison, snakemake.output.table)
+with atomic_path(snakemake.output.markdown) as tmp:
+    tmp.write_text(comparison_markdown(comparison), encoding="utf-8")
+note = (
+    f"Stream {', '.join(stream)}; memory sizes {snakemake.params.memory_sizes}. "
+    "Ours: mean over runs with a 95% bootstrap interval. Table I is built from Joint "
+    "training (one experience with every demonstration), see DESIGN.md."
+)
+with atomic_path(snakemake.output.findings) as tmp:
+    tmp.write_text(findings_markdown(check_findings(comparison, stream), note), encoding="utf-8")
