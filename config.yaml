@@ -52,7 +52,7 @@ distill:
   priority: return
 
 strategies: [Naive, ReplayBR, ReplayRP, ReplayRPR, ReplayEX, Cumulative]
-memory_sizes: [100]
+memory_sizes: [10, 100, 1000]
 losses: [mse, nll, kl]
 runs: 3
 

@@ -40,6 +40,10 @@ BAD_CONFIGS = {
     "float seed": ({"expert_seeds": [0, 1.0]}, "expert_seeds.1"),
     "boolean count": ({"runs": True}, "runs: True is not of type 'integer'"),
     "boolean number": ({"distill": {"lr": True}}, "distill.lr"),
+    "odd replay batch": (
+        {"distill": {"batch_size": 101}},
+        "distill.batch_size: 101 is not a multiple of 2",
+    ),
 }
 
 

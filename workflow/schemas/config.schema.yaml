@@ -116,7 +116,14 @@ properties:
     default: {}
     properties:
       epochs: {description: Epochs per experience., type: integer, minimum: 1, default: 10}
-      batch_size: {description: Minibatch size in transitions., type: integer, minimum: 1, default: 100}
+      batch_size:
+        description: >-
+          Minibatch size in transitions; even, since replay minibatches are half
+          current experience, half memory.
+        type: integer
+        minimum: 2
+        multipleOf: 2
+        default: 100
       optimizer: {type: string, enum: [adadelta, adam, sgd], default: adadelta}
       lr: {type: number, exclusiveMinimum: 0, default: 1.0}
       loss:
