@@ -38,7 +38,7 @@ import gymnasium as gym
 import numpy as np
 
 from cpd.config import DistillConfig, EvalConfig, PhysicsConfig
-from cpd.demos import Demonstrations, load_demos
+from cpd.demos import Demonstrations
 from cpd.distill import (
     EpochLog,
     concatenate_experiences,
@@ -48,7 +48,7 @@ from cpd.distill import (
     make_student,
 )
 from cpd.evaluate import EpisodeStats, episode_seeds, evaluate_on_objects, evaluate_policy, make_env
-from cpd.experts import load_expert
+from cpd.inputs import load_checked_demos, load_model
 from cpd.provenance import atomic_path, make_provenance, sha256_file, write_json
 from cpd.sim import EPISODE_STEPS
 
@@ -305,7 +305,7 @@ def run_stream(
     check_memory_size(strategy, memory_size)
     get_loss(loss)
     start = time.monotonic()
-    experiences = [load_demos(path) for path in demo_paths]
+    experiences = [load_checked_demos(path) for path in demo_paths]
     objects = _stream_objects(experiences, demo_paths)
     stream = (
         [concatenate_experiences(experiences, JOINT_EXPERIENCE)]
@@ -518,7 +518,7 @@ def evaluate_expert(
     physics: PhysicsConfig,
 ) -> EpisodeStats:
     """An expert's deterministic rollouts on its own object, as students are evaluated."""
-    model = load_expert(Path(model_path))
+    model = load_model(model_path, producer="select_expert")
     return evaluate_policy(model, object_name, physics, episodes, seed)
 
 

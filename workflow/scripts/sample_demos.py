@@ -10,7 +10,7 @@ from cpd.cache import run_cached
 from cpd.config import DemosConfig, PhysicsConfig
 from cpd.demos import sample_demos, write_demos
 from cpd.evaluate import make_env
-from cpd.experts import load_expert
+from cpd.inputs import load_model
 from cpd.provenance import log_to, make_provenance, sha256_file
 from cpd.sim import EPISODE_STEPS
 
@@ -23,8 +23,9 @@ def compute() -> None:
     demos_config = DemosConfig.from_dict(snakemake.params.demos)
     physics = PhysicsConfig.from_dict(snakemake.params.physics)
     selection = json.loads(Path(snakemake.input.selection).read_text())
+    chosen = next(c for c in selection["candidates"] if c["seed"] == selection["seed"])
     demos = sample_demos(
-        load_expert(snakemake.input.model).policy,
+        load_model(snakemake.input.model, "select_expert", chosen["model_sha256"]).policy,
         functools.partial(make_env, object_name, physics),
         demos_config.episodes,
         demos_config.seed,
