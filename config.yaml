@@ -4,7 +4,9 @@
 #
 # Physics opts into the fast preset (substep 0.001 s, 20 solver iterations): 3.1x
 # faster than the reference 0.0004 s, with the open-loop constant-grip scores of
-# every object within 7% of it (benchmarks/env_speed.py). The speed buys PPO
+# every object within 7% of it (benchmarks/env_speed.py). Resets restore a settled
+# snapshot instead of settling each time (reset_mode: snapshot): history-free, half
+# an episode of physics cheaper per reset, not the authors' episode bit for bit. The speed buys PPO
 # steps: 200k per expert; the training reward is scaled by 0.01 so the value loss
 # does not swamp the clipped policy gradient. 500 demonstration episodes per
 # expert (the paper: 1000), so M = 100 is 20% of one demonstration.
@@ -15,6 +17,7 @@ expert_seeds: [0, 1]
 physics:
   bullet_time_step: 0.001
   solver_iterations: 20
+  reset_mode: snapshot
   init_noise: 0.02
   reward: paper
 

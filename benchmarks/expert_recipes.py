@@ -4,8 +4,9 @@ For every (object, recipe, seed): the deterministic evaluation score (degrees,
 the evaluation episodes of ``evaluate_expert``) at each budget in ``--budgets``
 at the training physics, the wall time to reach it, and the final policy's
 score at the training physics and at the reference physics (substep 0.0004 s,
-PyBullet's 50 solver iterations). Rows are appended to ``--out`` as they are
-measured, so a long run that is stopped keeps what it finished.
+PyBullet's 50 solver iterations, the authors' settling reset). Rows are
+appended to ``--out`` as they are measured, so a stopped run keeps what it
+finished.
 
     python benchmarks/expert_recipes.py --objects cube --recipes baseline vecnorm \\
         --seeds 0 --budgets 50000 100000 200000 --out recipes.csv
@@ -33,7 +34,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 from cpd.config import Config, PhysicsConfig, load_config
 from cpd.evaluate import evaluate_policy, make_env
 
-REFERENCE = {"bullet_time_step": 0.0004, "solver_iterations": None}
+REFERENCE = {"bullet_time_step": 0.0004, "solver_iterations": None, "reset_mode": "settle"}
 
 
 @dataclasses.dataclass(frozen=True)

@@ -64,6 +64,7 @@ def _rollout(args: argparse.Namespace) -> int:
         print(f"cpd rollout: no such model: {model}", file=sys.stderr)
         return 1
     physics = model_physics(model)
+    physics.setdefault("reset_mode", "settle")  # recorded since reset modes exist
     for key in ("bullet_time_step", "solver_iterations", "init_noise"):
         if getattr(args, key) is not None:
             physics[key] = getattr(args, key)

@@ -161,6 +161,7 @@ class PhysicsConfig(_Section):
     init_noise: float
     reward: str
     solver_iterations: int | None  # None: PyBullet's default
+    reset_mode: str  # "settle" (the authors' reset) or "snapshot"
 
     def env_kwargs(self) -> dict[str, Any]:
         """Keyword arguments of ``gymnasium.make("cpd/InHandRotation-v0", ...)``."""
@@ -169,6 +170,7 @@ class PhysicsConfig(_Section):
             "init_noise": self.init_noise,
             "reward": self.reward,
             "solver_iterations": self.solver_iterations,
+            "reset_mode": self.reset_mode,
         }
 
 

@@ -292,6 +292,7 @@ def record_rollout(
     init_noise: float = 0.0,
     reward: str = "paper",
     solver_iterations: int | None = None,
+    reset_mode: str = "settle",
     seed: int = 0,
     deterministic: bool = True,
 ) -> RolloutSummary:
@@ -311,6 +312,7 @@ def record_rollout(
         init_noise=init_noise,
         reward=reward,
         solver_iterations=solver_iterations,
+        reset_mode=reset_mode,
     )
     try:
         policy, model_sha256 = _load_policy(model, env, seed, deterministic)

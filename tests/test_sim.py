@@ -143,14 +143,15 @@ def test_interleaved_envs_match_a_separate_process() -> None:
     np.testing.assert_array_equal(obs_b, np.array(other["teddy"], dtype=np.float32))
 
 
+@pytest.mark.parametrize("reset_mode", ["settle", "snapshot"])
 @pytest.mark.parametrize("name", cpd.sim.OBJECT_NAMES)
-def test_rollout_does_not_depend_on_earlier_episodes(name: str) -> None:
+def test_rollout_does_not_depend_on_earlier_episodes(name: str, reset_mode: str) -> None:
     """A fresh env equals one that ran random episodes with other seeds, at every step."""
     held = np.repeat(np.array([[-0.5, 0.3] * 4], dtype=np.float32), 100, axis=0)
-    fresh_env = make(name, init_noise=0.02)
+    fresh_env = make(name, init_noise=0.02, reset_mode=reset_mode)
     fresh, fresh_score = rollout(fresh_env, held, seed=4)
     fresh_env.close()
-    used = make(name, init_noise=0.02)
+    used = make(name, init_noise=0.02, reset_mode=reset_mode)
     for seed in (11, 12, 13):
         rollout(used, random_actions(60, seed=seed), seed=seed)
     again, again_score = rollout(used, held, seed=4)
@@ -160,7 +161,7 @@ def test_rollout_does_not_depend_on_earlier_episodes(name: str) -> None:
 
 
 def test_closing_removes_the_scene_files() -> None:
-    env = make("teddy")
+    env = make("teddy", reset_mode="snapshot")
     env.reset(seed=0)
     directory = pathlib.Path(env.unwrapped.scene._files.directory)
     assert any(directory.iterdir())  # URDFs and the settled snapshot

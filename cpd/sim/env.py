@@ -2,11 +2,15 @@
 
 One action (8 axis torques in [-1, 1], scaled by 65) is held for 0.01 s of
 physics, during which the applied torque ramps toward its target at 130/s.
-The scene settles for 0.5 s once per environment and is snapshotted; every
-reset, the first included, rebuilds the world and restores that snapshot, so an
-episode depends only on (object, physics settings, reset seed, actions), never
-on the episodes before it. The optional start-pose noise is applied after
-restoring, drawn from the reset seed.
+Every reset starts from an empty world, so an episode depends only on (object,
+physics settings, reset seed, actions), never on the episodes before it. Two
+reset modes: ``"settle"`` (default) rebuilds the scene and settles it for
+0.5 s, exactly the authors' reset (equal to their code's rollouts to 1e-6 deg,
+tests/fixtures/oracle_rollouts.json); ``"snapshot"`` settles once per
+environment and restores that state into a rebuilt world, ~0.04 s per reset
+instead of half an episode of physics, at the price of rollouts that leave the
+authors' after a few steps for some objects. The optional start-pose noise is
+applied after the reset, drawn from the reset seed.
 """
 
 from __future__ import annotations
@@ -28,6 +32,7 @@ TORQUE_SCALE = 65.0  # torque per unit action (world scale)
 TORQUE_RATE = 130.0  # torque units per second
 EPISODE_STEPS = 100
 LEAVE_DISTANCE = 5.0  # the episode ends when the object is this far from its start
+RESET_MODES = ("settle", "snapshot")
 # init_noise = 1 perturbs the start yaw by up to +-1 rad and x, y by up to +-0.1.
 NOISE_POSITION_PER_UNIT = 0.1
 
@@ -66,8 +71,12 @@ class InHandRotationEnv(gym.Env):
         init_noise: float = 0.0,
         reward: str = "paper",
         solver_iterations: int | None = None,
+        reset_mode: str = "settle",
     ) -> None:
         spec = get_object(object)
+        if reset_mode not in RESET_MODES:
+            raise ValueError(f"unknown reset_mode {reset_mode!r}; valid: {', '.join(RESET_MODES)}")
+        self.reset_mode = reset_mode
         self.reward_name = check_reward(reward)
         if not bullet_time_step > 0:
             raise ValueError(f"bullet_time_step must be positive, got {bullet_time_step}")
@@ -109,10 +118,10 @@ class InHandRotationEnv(gym.Env):
         self._torque = torques[-1]
 
     def _settle(self) -> None:
+        self._torque = np.zeros(2 * N_FINGERS)
         zero = np.zeros(2 * N_FINGERS)
         for _ in range(round(SETTLE_TIME / ACTION_TIME)):
             self._apply(zero)
-        self.scene.snapshot()
         # Restored link frames stay stale until the next step, so the reset
         # observation reuses the links read right after settling.
         self._settled_links = self.scene.finger_links()
@@ -125,9 +134,15 @@ class InHandRotationEnv(gym.Env):
     ) -> tuple[np.ndarray, dict[str, Any]]:
         super().reset(seed=seed)
         self._reset_rng_state = copy.deepcopy(self.np_random.bit_generator.state)
-        if not self._settled:
+        if self.reset_mode == "settle":
+            if self._settled:  # the first reset finds the world just built
+                self.scene.rebuild()
             self._settle()
-        self.scene.restore()
+        else:
+            if not self._settled:
+                self._settle()
+                self.scene.snapshot()
+            self.scene.restore()
         self._torque = np.zeros(2 * N_FINGERS)
         start = ObjectPose(np.array(OBJECT_SPAWN), np.zeros(3))
         if self.init_noise > 0:

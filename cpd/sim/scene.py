@@ -107,12 +107,13 @@ class ObjectPose:
 class Scene:
     """One physics client holding the hand and one object (or none: free space).
 
-    ``snapshot`` saves the whole simulation state; ``restore`` rebuilds the
-    world from scratch (``resetSimulation``, then the bodies in their load
-    order) before restoring it. Restoring into the living world would keep the
-    solver's contact manifolds and broadphase pair order from whatever ran
-    before, and the dynamics are chaotic enough that this changes rollouts
-    (measured: rect 10.98 deg fresh vs 3.81 deg after one random episode).
+    ``rebuild`` empties the world (``resetSimulation``) and loads every body
+    again in its load order: the same bits as a new client. ``snapshot`` saves
+    the whole simulation state; ``restore`` rebuilds, then restores it.
+    Restoring into the living world would keep the solver's contact manifolds
+    and broadphase pair order from whatever ran before, and the dynamics are
+    chaotic enough that this changes rollouts (measured: rect 10.98 deg fresh
+    vs 3.81 deg after one random episode).
     """
 
     def __init__(
@@ -311,18 +312,23 @@ class Scene:
         p.saveBullet(path, physicsClientId=self.client)
         self._snapshot = path
 
+    def rebuild(self) -> None:
+        """Empty the world and load it again: what follows depends on nothing before."""
+        p.resetSimulation(physicsClientId=self.client)
+        self._build()
+
     def restore(self) -> None:
         """Rebuild the world and restore the snapshot: a state free of any history.
 
         ``restoreState`` into a fresh world recreates the snapshot's contact
         manifolds in a fixed order, so what follows depends only on the
-        snapshot and the actions (a new client gives the same bits; this
-        costs one ``connect`` less).
+        snapshot and the actions. It does not recreate every cached contact
+        detail of the settled world, so rollouts differ from a freshly settled
+        scene's after a few steps (measured against the authors' code).
         """
         if self._snapshot is None:
             raise RuntimeError("restore() needs a snapshot(): nothing was saved")
-        p.resetSimulation(physicsClientId=self.client)
-        self._build()
+        self.rebuild()
         p.restoreState(fileName=self._snapshot, physicsClientId=self.client)
 
     def close(self) -> None:

@@ -11,6 +11,7 @@ expert_seeds: [0, 1]
 physics:
   bullet_time_step: 0.001
   solver_iterations: 20
+  reset_mode: snapshot
   init_noise: 0.0
   reward: paper
 

@@ -45,6 +45,15 @@ properties:
         exclusiveMinimum: 0
         maximum: 0.001
         default: 0.0004
+      reset_mode:
+        description: >-
+          settle: every reset rebuilds the scene and settles it for 0.5 s, the
+          authors' episode exactly. snapshot: settle once, restore that state into
+          a rebuilt world at each reset (half an episode of physics cheaper;
+          history-free too, but rollouts leave the authors' after a few steps).
+        type: string
+        enum: [settle, snapshot]
+        default: settle
       init_noise:
         description: Scale of the initial object yaw/position perturbation (0 = deterministic).
         type: number

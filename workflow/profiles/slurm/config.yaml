@@ -12,6 +12,9 @@ retries: 2
 rerun-incomplete: true
 printshellcmds: true
 slurm-requeue: true
+# Every rule has its runtime (minutes) and memory (MB) below, so a
+# --default-resources on the command line (partition, account), which replaces
+# this whole mapping, loses nothing.
 default-resources:
   runtime: 60
   mem_mb: 2000
@@ -21,35 +24,90 @@ set-threads:
   train_expert: 1
   sample_demos: 1
   record_rollout: 1
+# Runtimes: the paper scale's expected time per job (README "Running on Slurm")
+# with a margin of 1.8x or more; a job that still runs out resumes (experts) or
+# restarts (the rest) on one of the 2 retries. Default scale, measured on 2 busy
+# cores: an expert of 200k PPO steps 19-22 min, 500 demonstration episodes
+# 3-4.5 min, a continual run 1-3.5 min (dt 0.001 s, 20 solver iterations). The
+# paper's dt 0.0002 s is 4.8-5.5x slower per environment step (2.2x against
+# 0.0004 s, which is 2.2-2.5x slower than 0.001 s).
 set-resources:
   train_expert:
-    # 4e6 steps at ~50 steps/s (0.0002 s substeps) plus evaluation; reruns resume.
-    runtime: 2880
+    # 20x the steps at 4.8-5.5x the cost per step: 31-40 h (50 h if 0.0004 s
+    # is 3.1x slower than the fast preset); 72 h requested. A partition with a
+    # lower MaxTime: set runtime to it, the retries resume from the checkpoint.
+    runtime: 4320
     mem_mb: 4000
   sample_demos:
-    # 1000 episodes of 100 steps.
-    runtime: 240
+    # 1000 episodes (2x) at 4.8-5.5x: 30-50 min.
+    runtime: 180
     mem_mb: 4000
-  record_rollout:
-    runtime: 30
-    mem_mb: 2000
+  # 5 x 1000 demonstration episodes (500k transitions, ~0.5 GB of observations):
+  # Cumulative and Joint hold all of them; evaluation after every experience.
+  # 2x the default's data: under 15 min per run. No checkpoints, so a wide margin.
+  distill_replay:
+    runtime: 240
+    mem_mb: 8000
+  distill_baseline:
+    runtime: 240
+    mem_mb: 8000
+  distill_joint:
+    runtime: 240
+    mem_mb: 8000
+  # Short jobs (seconds to a few minutes each), run in groups (below).
   select_expert:
     runtime: 10
     mem_mb: 1000
+  evaluate_expert:
+    runtime: 20
+    mem_mb: 2000
+  record_rollout:
+    runtime: 10
+    mem_mb: 2000
+  table_cpd:
+    runtime: 10
+    mem_mb: 1000
+  table_loss:
+    runtime: 10
+    mem_mb: 1000
+  table_baselines:
+    runtime: 10
+    mem_mb: 1000
+  paper_comparison:
+    runtime: 10
+    mem_mb: 1000
+  figure_scores_replay:
+    runtime: 10
+    mem_mb: 1000
+  figure_scores_baseline:
+    runtime: 10
+    mem_mb: 1000
+  figure_avg_vs_memory:
+    runtime: 10
+    mem_mb: 1000
+  figure_learning_curves:
+    runtime: 10
+    mem_mb: 1000
   manifest:
+    # sha256 of every result (~2 GB at paper scale).
     runtime: 30
     mem_mb: 1000
-  evaluate_expert:
-    runtime: 30
-    mem_mb: 2000
-  # 5 x 1000 demonstration episodes (500k transitions, ~0.5 GB of observations):
-  # Cumulative and Joint hold all of them; evaluation after every experience.
-  distill_replay:
-    runtime: 720
-    mem_mb: 8000
-  distill_baseline:
-    runtime: 720
-    mem_mb: 8000
-  distill_joint:
-    runtime: 480
-    mem_mb: 8000
+# Short jobs share SLURM jobs, so 112 of the paper's 397 jobs become 9:
+# per object, its expert selection and evaluation (5 jobs); the 75 recordings
+# in 3 jobs of 25; tables, figures and the manifest in one job.
+groups:
+  select_expert: expert_post
+  evaluate_expert: expert_post
+  record_rollout: recordings
+  table_cpd: summary
+  table_loss: summary
+  table_baselines: summary
+  paper_comparison: summary
+  figure_scores_replay: summary
+  figure_scores_baseline: summary
+  figure_avg_vs_memory: summary
+  figure_learning_curves: summary
+  manifest: summary
+group-components:
+  recordings: 25
+  summary: 100

@@ -1,0 +1,174 @@
+"""Fault drills on real smoke runs: after each fault the ordinary command gives the
+uninterrupted run's table, byte for byte, or a message that says what to do (slow)."""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import shutil
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+from conftest import SMOKE, SMOKE_RESULTS, SNAKEMAKE, copy_workflow, snakemake
+
+from cpd.cache import CACHE_ENV
+
+# PPO budgets long enough (10 rollouts) to kill an expert half-way.
+DRILL = "drill.yaml"
+TABLE = f"{SMOKE_RESULTS}/tables/cpd_M100.csv"
+pytestmark = pytest.mark.slow
+
+
+def _write_drill_config(directory: Path) -> None:
+    config = yaml.safe_load((directory / SMOKE).read_text())
+    config["ppo"]["total_timesteps"] = 1000
+    (directory / DRILL).write_text(yaml.safe_dump(config))
+
+
+def build(directory: Path, *extra: str) -> subprocess.CompletedProcess:
+    return snakemake(directory, "-j2", TABLE, "--configfile", DRILL, *extra, timeout=1500)
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The uninterrupted run of the drill config."""
+    directory = copy_workflow(tmp_path_factory.mktemp("reference"))
+    _write_drill_config(directory)
+    result = build(directory)
+    assert result.returncode == 0, result.stdout[-4000:]
+    return directory
+
+
+def clone(reference: Path, tmp_path: Path) -> Path:
+    """A copy of the finished tree, Snakemake's metadata included."""
+    target = tmp_path / "tree"
+    shutil.copytree(reference, target, symlinks=True)
+    return target
+
+
+def kill_when(directory: Path, ready, timeout: float = 900) -> None:
+    """Start the build in its own process group; kill -9 the group once ``ready()``."""
+    process = subprocess.Popen(
+        [*SNAKEMAKE, "-j2", TABLE, "--configfile", DRILL],
+        cwd=directory,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        env={**os.environ, CACHE_ENV: "off"},
+        start_new_session=True,
+    )
+    deadline = time.monotonic() + timeout
+    try:
+        while not ready():
+            assert process.poll() is None, "the build ended before the fault"
+            assert time.monotonic() < deadline, "the fault point was never reached"
+            time.sleep(0.2)
+    finally:
+        os.killpg(process.pid, signal.SIGKILL)
+        process.wait()
+
+
+def recover(directory: Path) -> subprocess.CompletedProcess:
+    """What the README says after a crash: unlock, then the same command."""
+    assert snakemake(directory, "--unlock", "--configfile", DRILL).returncode == 0
+    result = build(directory)
+    if "--rerun-incomplete" in result.stdout:
+        result = build(directory, "--rerun-incomplete")
+    return result
+
+
+def assert_same_table(directory: Path, reference: Path) -> None:
+    assert (directory / TABLE).read_bytes() == (reference / TABLE).read_bytes()
+
+
+def test_kill_during_an_expert_resumes_it_to_the_same_expert(reference: Path, tmp_path: Path):
+    directory = copy_workflow(tmp_path)
+    _write_drill_config(directory)
+    pointer = directory / SMOKE_RESULTS / "experts" / "rect" / "seed1.ckpt" / "latest.json"
+
+    def half_way() -> bool:
+        try:
+            return 500 <= json.loads(pointer.read_text())["steps"] < 1000
+        except (OSError, ValueError):
+            return False
+
+    kill_when(directory, half_way)
+    result = recover(directory)
+    assert result.returncode == 0, result.stdout[-4000:]
+    log = (directory / "logs" / "smoke" / "train_expert" / "rect" / "seed1.log").read_text()
+    resumed = re.search(r"training rect seed 1 from step (\d+) to 1000", log)
+    assert resumed and int(resumed[1]) >= 500, log[-2000:]
+    expert = f"{SMOKE_RESULTS}/experts/rect/seed1/final_model.zip"
+    assert (directory / expert).read_bytes() == (reference / expert).read_bytes()
+    assert_same_table(directory, reference)
+
+
+def test_kill_during_distillation_then_the_ordinary_command(reference: Path, tmp_path: Path):
+    directory = clone(reference, tmp_path)
+    shutil.rmtree(directory / SMOKE_RESULTS / "cpd")
+    logs = directory / "logs" / "smoke" / "distill"
+    shutil.rmtree(logs)
+
+    def distilling() -> bool:
+        return logs.is_dir() and any(logs.rglob("*.log"))
+
+    kill_when(directory, distilling)
+    result = recover(directory)
+    assert result.returncode == 0, result.stdout[-4000:]
+    assert_same_table(directory, reference)
+
+
+def test_a_table_whose_runs_are_gone_is_rebuilt(reference: Path, tmp_path: Path):
+    """As after distillation jobs that all failed (and removed their outputs)."""
+    directory = clone(reference, tmp_path)
+    shutil.rmtree(directory / SMOKE_RESULTS / "cpd")
+    dry = snakemake(directory, "-n", TABLE, "--configfile", DRILL)
+    assert "Nothing to be done" not in dry.stdout and "distill_replay" in dry.stdout
+    result = build(directory)
+    assert result.returncode == 0, result.stdout[-4000:]
+    assert_same_table(directory, reference)
+
+
+def test_truncated_demonstrations_are_named_then_rebuilt(reference: Path, tmp_path: Path):
+    directory = clone(reference, tmp_path)
+    demos = directory / SMOKE_RESULTS / "demos" / "cube.h5"
+    demos.write_bytes(demos.read_bytes()[:1000])
+    shutil.rmtree(directory / SMOKE_RESULTS / "cpd" / "Naive")  # a job must read them
+    failed = build(directory)
+    assert failed.returncode != 0
+    logs = "".join(p.read_text() for p in (directory / "logs" / "smoke" / "distill").rglob("*.log"))
+    assert f"{SMOKE_RESULTS}/demos/cube.h5: corrupt demonstrations" in logs
+    assert "rule sample_demos" in logs
+    result = build(directory)
+    assert result.returncode == 0, result.stdout[-4000:]
+    assert_same_table(directory, reference)
+
+
+def test_a_corrupt_expert_is_named_then_rebuilt(reference: Path, tmp_path: Path):
+    directory = clone(reference, tmp_path)
+    selected = directory / SMOKE_RESULTS / "experts" / "rect" / "selected_model.zip"
+    selected.write_bytes(b"\0" * 100)
+    (directory / SMOKE_RESULTS / "demos" / "rect.h5").unlink()  # sample_demos reads it
+    failed = build(directory)
+    assert failed.returncode != 0
+    log = (directory / "logs" / "smoke" / "sample_demos" / "rect.log").read_text()
+    assert "selected_model.zip: sha256 differs from the one select_expert recorded" in log
+    result = build(directory)
+    assert result.returncode == 0, result.stdout[-4000:]
+    assert_same_table(directory, reference)
+
+
+def test_a_float_for_an_integer_deletes_nothing(reference: Path, tmp_path: Path):
+    directory = clone(reference, tmp_path)
+    config = yaml.safe_load((directory / DRILL).read_text())
+    config["eval"]["episodes"] = 1.0
+    (directory / "float.yaml").write_text(yaml.safe_dump(config))
+    scores = directory / SMOKE_RESULTS / "experts" / "cube" / "scores.csv"
+    before = scores.read_bytes()
+    result = snakemake(directory, "-j2", TABLE, "--configfile", "float.yaml")
+    assert result.returncode != 0 and "eval.episodes: 1.0 is not of type 'integer'" in result.stdout
+    assert scores.read_bytes() == before
