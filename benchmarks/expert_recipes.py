@@ -18,21 +18,19 @@ import argparse
 import csv
 import dataclasses
 import functools
-import operator
 import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-import gymnasium as gym
 import torch
 from stable_baselines3 import PPO
 from stable_baselines3.common.callbacks import BaseCallback
-from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
 from cpd.config import Config, PhysicsConfig, load_config
-from cpd.evaluate import evaluate_policy, make_env
+from cpd.evaluate import evaluate_policy
+from cpd.experts import monitored_env, new_model
 
 REFERENCE = {"bullet_time_step": 0.0004, "solver_iterations": None, "reset_mode": "settle"}
 
@@ -88,13 +86,6 @@ class _AtBudgets(BaseCallback):
             self.on_budget(self.pending.pop(0))
 
 
-def _train_env(name: str, physics: PhysicsConfig, reward_scale: float | None) -> gym.Env:
-    env = Monitor(make_env(name, physics))
-    if reward_scale is None or reward_scale == 1.0:
-        return env
-    return gym.wrappers.TransformReward(env, functools.partial(operator.mul, reward_scale))
-
-
 def run(
     name: str, recipe_name: str, seed: int, config: Config, budgets: list[int], writer: Any
 ) -> None:
@@ -104,31 +95,11 @@ def run(
     if recipe.reference_physics:
         physics = dataclasses.replace(physics, **REFERENCE)
     reference = dataclasses.replace(config.physics, **REFERENCE)
-    scale = None if recipe.normalize else ppo.reward_scale
-    env = DummyVecEnv([functools.partial(_train_env, name, physics, scale)] * ppo.n_envs)
+    scale = 1.0 if recipe.normalize else ppo.reward_scale
+    env = DummyVecEnv([functools.partial(monitored_env, name, physics, scale)] * ppo.n_envs)
     if recipe.normalize:
         env = VecNormalize(env, gamma=ppo.gamma)
-    policy_kwargs: dict[str, Any] = {"log_std_init": ppo.log_std_init}
-    if recipe.net_arch is not None:
-        policy_kwargs["net_arch"] = list(recipe.net_arch)
-    model = PPO(
-        "MlpPolicy",
-        env,
-        learning_rate=ppo.learning_rate,
-        n_steps=ppo.n_steps,
-        batch_size=ppo.batch_size,
-        n_epochs=ppo.n_epochs,
-        gamma=ppo.gamma,
-        gae_lambda=ppo.gae_lambda,
-        clip_range=ppo.clip_range,
-        ent_coef=ppo.ent_coef,
-        vf_coef=ppo.vf_coef,
-        max_grad_norm=ppo.max_grad_norm,
-        use_sde=recipe.use_sde,
-        policy_kwargs=policy_kwargs,
-        seed=seed,
-        device="cpu",
-    )
+    model = new_model(env, ppo, seed, use_sde=recipe.use_sde, net_arch=recipe.net_arch)
     normalizer = env if recipe.normalize else None
     episodes, eval_seed = config.eval.episodes, config.eval.seed
     start = time.monotonic()

@@ -275,11 +275,11 @@ class _ExpertCallback(BaseCallback):
 
 
 def _make_vec_env(object_name: str, physics: PhysicsConfig, ppo: PPOConfig) -> DummyVecEnv:
-    factory = functools.partial(_monitored_env, object_name, physics, ppo.reward_scale)
+    factory = functools.partial(monitored_env, object_name, physics, ppo.reward_scale)
     return DummyVecEnv([factory] * ppo.n_envs)
 
 
-def _monitored_env(object_name: str, physics: PhysicsConfig, reward_scale: float) -> gym.Env:
+def monitored_env(object_name: str, physics: PhysicsConfig, reward_scale: float) -> gym.Env:
     """Training env: Monitor inside, so logged episode returns stay unscaled."""
     env = Monitor(make_env(object_name, physics))
     if reward_scale == 1.0:
@@ -287,7 +287,17 @@ def _monitored_env(object_name: str, physics: PhysicsConfig, reward_scale: float
     return gym.wrappers.TransformReward(env, functools.partial(operator.mul, reward_scale))
 
 
-def _new_model(env: DummyVecEnv, ppo: PPOConfig, seed: int) -> PPO:
+def new_model(
+    env: DummyVecEnv,
+    ppo: PPOConfig,
+    seed: int,
+    use_sde: bool = False,
+    net_arch: Sequence[int] | None = None,
+) -> PPO:
+    """A blank PPO expert with the config's settings (``use_sde``, ``net_arch``: recipe probes)."""
+    policy_kwargs: dict[str, Any] = {"log_std_init": ppo.log_std_init}
+    if net_arch is not None:
+        policy_kwargs["net_arch"] = list(net_arch)
     return PPO(
         "MlpPolicy",
         env,
@@ -301,7 +311,8 @@ def _new_model(env: DummyVecEnv, ppo: PPOConfig, seed: int) -> PPO:
         ent_coef=ppo.ent_coef,
         vf_coef=ppo.vf_coef,
         max_grad_norm=ppo.max_grad_norm,
-        policy_kwargs={"log_std_init": ppo.log_std_init},
+        use_sde=use_sde,
+        policy_kwargs=policy_kwargs,
         seed=seed,
         device="cpu",
         verbose=0,
@@ -354,7 +365,7 @@ def _start_or_resume(
     if resumed is None:
         checkpoints.remove()
         checkpoints.directory.mkdir(parents=True)
-        return _new_model(env, ppo, seed), TrainingState(checkpoints.fingerprint, 0)
+        return new_model(env, ppo, seed), TrainingState(checkpoints.fingerprint, 0)
     step_dir, state = resumed
     # Loaded without the env, then attached: PPO.load(env=...) would queue a
     # reset seed on it, and the first reset must draw from the restored state.
