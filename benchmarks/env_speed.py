@@ -1,7 +1,8 @@
 """Simulator speed against the bare-physics floor, and what faster presets cost.
 
-Part 1, per object and substep: env steps/s, reset time, seconds per episode
-(reset + 100 steps of fixed random actions), the floor and floor / episode. The
+Part 1, per object, substep and reset mode: env steps/s, reset time, seconds
+per episode (reset + 100 steps of fixed random actions), the floor and
+floor / episode (the settle of a ``settle`` reset is physics, so it counts). The
 floor is the time spent inside ``stepSimulation`` during that very episode (same
 scene, same contacts): stepping a scene without its spring torques lets the
 fingers sag into other contacts, which is not the same work.
@@ -64,10 +65,10 @@ class PhysicsClock:
         p.stepSimulation = self._step
 
 
-def episode_timing(name: str, dt: float, repeats: int) -> dict[str, float]:
-    env = gym.make(cpd.sim.ENV_ID, object=name, bullet_time_step=dt)
+def episode_timing(name: str, dt: float, repeats: int, reset_mode: str) -> dict[str, float]:
+    env = gym.make(cpd.sim.ENV_ID, object=name, bullet_time_step=dt, reset_mode=reset_mode)
     actions = np.random.default_rng(0).uniform(-1, 1, (100, 8)).astype(np.float32)
-    env.reset(seed=0)  # settles once; later resets restore the snapshot
+    env.reset(seed=0)  # a snapshot reset settles (and snapshots) on its first call only
     best = {"episode_s": np.inf, "floor_s": np.inf, "steps_s": np.inf, "reset_s": np.inf}
     for _ in range(repeats):
         with PhysicsClock() as clock:
@@ -117,15 +118,16 @@ def main() -> None:
     args = parser.parse_args()
 
     print(f"## Speed against the physics floor (best of {args.repeats})")
-    print("| object | dt | env steps/s | reset ms | s/episode | floor s | floor/episode |")
-    print("|---|---|---|---|---|---|---|")
+    print("| object | dt | reset | env steps/s | reset ms | s/episode | floor s | floor/episode |")
+    print("|---|---|---|---|---|---|---|---|")
     for dt in (0.0004, 0.0002):
         for name in args.objects:
-            t = episode_timing(name, dt, args.repeats)
-            print(
-                f"| {name} | {dt} | {t['steps_per_s']:.0f} | {t['reset_ms']:.2f} | "
-                f"{t['episode_s']:.3f} | {t['floor_s']:.3f} | {t['ratio']:.2f} |"
-            )
+            for mode in cpd.sim.env.RESET_MODES:
+                t = episode_timing(name, dt, args.repeats, mode)
+                print(
+                    f"| {name} | {dt} | {mode} | {t['steps_per_s']:.0f} | {t['reset_ms']:.2f} | "
+                    f"{t['episode_s']:.3f} | {t['floor_s']:.3f} | {t['ratio']:.2f} |"
+                )
 
     print("\n## Physics presets: episode time and open-loop scores (degrees)")
     scripts = list(SCRIPTS)
