@@ -173,15 +173,38 @@ def _current_umask() -> int:
 _UMASK = _current_umask()
 
 
+def process_alive(pid: int) -> bool:
+    """Whether a process ``pid`` runs on this machine (to tell debris from work in progress)."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # it exists, owned by someone else
+        return True
+    return True
+
+
+def _remove_dead_writers(target: Path) -> None:
+    """Delete temporary files beside ``target`` left by writers that were killed."""
+    for tmp in target.parent.glob(f".{target.name}.*.tmp"):
+        pid = tmp.name[len(target.name) + 2 :].split(".", 1)[0]
+        if pid.isdigit() and not process_alive(int(pid)):
+            tmp.unlink(missing_ok=True)
+
+
 @contextmanager
 def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
     """Yield a temporary path beside ``path``; rename it onto ``path`` if the block succeeds.
 
-    A reader (or a rerun after a crash) never sees a half-written artifact.
+    A reader (or a rerun after a crash) never sees a half-written artifact. The
+    temporary name carries the writer's pid, so the next write of the same
+    file removes what a killed writer left behind.
     """
     target = Path(path)
     target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
+    _remove_dead_writers(target)
+    prefix = f".{target.name}.{os.getpid()}."
+    fd, tmp = tempfile.mkstemp(prefix=prefix, suffix=".tmp", dir=target.parent)
     os.close(fd)
     tmp_path = Path(tmp)
     try:

@@ -21,6 +21,7 @@ from cpd.provenance import (
     make_provenance,
     package_versions,
     sha256_file,
+    write_json,
     write_manifest,
 )
 
@@ -127,3 +128,29 @@ def test_a_failing_job_writes_its_traceback_to_its_log(tmp_path: Path) -> None:
     text = log.read_text()
     assert "job failed" in text and "Traceback" in text
     assert "results/demos/cube.h5 is missing" in text
+
+
+def test_a_killed_writers_temporary_file_is_removed_by_the_next_write(tmp_path: Path) -> None:
+    dead = subprocess.run(
+        [sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True
+    )
+    debris = tmp_path / f".table.csv.{dead.stdout.strip()}.abc123.tmp"
+    debris.write_text("half")
+    live = tmp_path / f".table.csv.{os.getpid()}.def456.tmp"  # a writer still at work
+    live.write_text("busy")
+    write_json(tmp_path / "table.csv", {"ok": True})
+    assert not debris.exists() and live.exists()
+
+
+def test_scene_directories_of_killed_processes_are_removed(tmp_path: Path) -> None:
+    import tempfile
+
+    from cpd.sim.scene import Scene
+
+    dead = subprocess.run(
+        [sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True
+    )
+    orphan = Path(tempfile.gettempdir()) / f"cpd-sim-{dead.stdout.strip()}-xyz"
+    orphan.mkdir()
+    Scene(None, 0.0004).close()
+    assert not orphan.exists()

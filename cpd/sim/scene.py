@@ -9,6 +9,7 @@ substep, with all per-joint arithmetic vectorised in numpy.
 from __future__ import annotations
 
 import contextlib
+import glob
 import os
 import shutil
 import sys
@@ -20,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 import pybullet as p
 
+from cpd.provenance import process_alive
 from cpd.sim.finger import FingerDefinition, finger_urdf
 from cpd.sim.objects import ObjectSpec
 
@@ -70,6 +72,17 @@ def _silenced_stdout() -> Iterator[None]:
         os.close(saved)
 
 
+_PREFIX = "cpd-sim-"
+
+
+def _remove_orphans() -> None:
+    """Remove scene directories of processes that no longer run (killed with -9)."""
+    for path in glob.glob(os.path.join(tempfile.gettempdir(), f"{_PREFIX}*-*")):
+        pid = os.path.basename(path)[len(_PREFIX) :].split("-", 1)[0]
+        if pid.isdigit() and not process_alive(int(pid)):
+            shutil.rmtree(path, ignore_errors=True)
+
+
 class _UrdfFiles:
     """The scene's URDF texts as files in one private temporary directory.
 
@@ -80,7 +93,8 @@ class _UrdfFiles:
     """
 
     def __init__(self, texts: dict[str, str]) -> None:
-        self.directory = tempfile.mkdtemp(prefix="cpd-sim-")
+        _remove_orphans()
+        self.directory = tempfile.mkdtemp(prefix=f"{_PREFIX}{os.getpid()}-")
         self._cleanup = weakref.finalize(self, shutil.rmtree, self.directory, True)
         self.paths: dict[str, str] = {}
         for name, text in texts.items():

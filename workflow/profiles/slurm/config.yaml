@@ -12,6 +12,7 @@ retries: 2
 rerun-incomplete: true
 printshellcmds: true
 slurm-requeue: true
+cores: 1
 # Every rule has its runtime (minutes) and memory (MB) below, so a
 # --default-resources on the command line (partition, account), which replaces
 # this whole mapping, loses nothing.
@@ -56,37 +57,37 @@ set-resources:
     mem_mb: 8000
   # Short jobs (seconds to a few minutes each), run in groups (below).
   select_expert:
-    runtime: 10
+    runtime: 5
     mem_mb: 1000
   evaluate_expert:
-    runtime: 20
+    runtime: 15
     mem_mb: 2000
   record_rollout:
-    runtime: 10
+    runtime: 5
     mem_mb: 2000
   table_cpd:
-    runtime: 10
+    runtime: 5
     mem_mb: 1000
   table_loss:
-    runtime: 10
+    runtime: 5
     mem_mb: 1000
   table_baselines:
-    runtime: 10
+    runtime: 5
     mem_mb: 1000
   paper_comparison:
-    runtime: 10
+    runtime: 5
     mem_mb: 1000
   figure_scores_replay:
-    runtime: 10
+    runtime: 5
     mem_mb: 1000
   figure_scores_baseline:
-    runtime: 10
+    runtime: 5
     mem_mb: 1000
   figure_avg_vs_memory:
-    runtime: 10
+    runtime: 5
     mem_mb: 1000
   figure_learning_curves:
-    runtime: 10
+    runtime: 5
     mem_mb: 1000
   manifest:
     # sha256 of every result (~2 GB at paper scale).
@@ -94,7 +95,12 @@ set-resources:
     mem_mb: 1000
 # Short jobs share SLURM jobs, so 112 of the paper's 397 jobs become 9:
 # per object, its expert selection and evaluation (5 jobs); the 75 recordings
-# in 3 jobs of 25; tables, figures and the manifest in one job.
+# in 3 jobs of 25; tables, figures and the manifest in one job. The members of
+# a group job run one after another on one core (cores: 1; without it a group
+# asks for one core per member that could run in parallel, 25 for a recordings
+# job), and it asks for the sum of their runtimes (recordings: 125 min, the
+# summary job about 160 min). cores limits group jobs only, not how many jobs
+# run at once (jobs).
 groups:
   select_expert: expert_post
   evaluate_expert: expert_post
