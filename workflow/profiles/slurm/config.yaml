@@ -37,8 +37,11 @@ set-resources:
     # 20x the steps at 4.8-5.5x the cost per step: 31-40 h (50 h if 0.0004 s
     # is 3.1x slower than the fast preset); 72 h requested. A partition with a
     # lower MaxTime: set runtime to it, the retries resume from the checkpoint.
+    # Memory: 0.39 GB peak RSS at smoke scale, plus ~0.1 GB of rollout buffer
+    # (5 x 20000 observations) and 4 more environments; 3 GB lets 32 experts
+    # share a 128 GB node.
     runtime: 4320
-    mem_mb: 4000
+    mem_mb: 3000
   sample_demos:
     # 1000 episodes (2x) at 4.8-5.5x: 30-50 min.
     runtime: 180
