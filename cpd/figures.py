@@ -28,11 +28,13 @@ def plot_score_matrix(
     score_runs: Sequence[np.ndarray],
     stream: Sequence[str],
     title: str,
+    limit: float | None = None,
 ) -> None:
     """Heatmap of the score matrix S (degrees), mean over runs, annotated per cell.
 
     ``score_runs`` holds one (len(stream), len(stream)) matrix per run; rows are
-    experiences, columns the evaluated objects, both in stream order.
+    experiences, columns the evaluated objects, both in stream order. The
+    colour scale runs from ``-limit`` to ``limit`` (default: the largest |S|).
     """
     runs = np.asarray(score_runs, dtype=np.float64)
     n = len(stream)
@@ -42,16 +44,18 @@ def plot_score_matrix(
     fig = Figure(figsize=(1.2 * n + 2.5, 1.0 * n + 1.5), dpi=DPI)
     FigureCanvasAgg(fig)
     ax = fig.add_subplot()
-    image = ax.imshow(matrix, cmap="viridis")
+    # Centred on 0 (clockwise is negative), the same scale for every figure that
+    # passes the same ``limit``, so colours compare across strategies.
+    limit = limit or float(np.max(np.abs(matrix))) or 1.0
+    image = ax.imshow(matrix, cmap="RdBu_r", vmin=-limit, vmax=limit)
     fig.colorbar(image, ax=ax, label="task score [deg]")
     ax.set_xticks(range(n), labels=list(stream))
     ax.set_yticks(range(n), labels=list(stream))
     ax.set_xlabel("evaluated object")
     ax.set_ylabel("after experience")
-    threshold = matrix.min() + 0.5 * np.ptp(matrix)
     for i in range(n):
         for j in range(n):
-            color = "black" if matrix[i, j] > threshold else "white"
+            color = "white" if abs(matrix[i, j]) > 0.6 * limit else "black"
             ax.text(j, i, f"{matrix[i, j]:.0f}", ha="center", va="center", color=color)
     ax.set_title(f"{title} (mean of {runs.shape[0]} runs)")
     fig.tight_layout()
@@ -97,12 +101,16 @@ def plot_avg_vs_memory(
 
 
 def plot_learning_curves(
-    path: str | os.PathLike[str], curves: Mapping[str, str | os.PathLike[str]]
+    path: str | os.PathLike[str],
+    curves: Mapping[str, str | os.PathLike[str]],
+    title: str = "",
+    selected: str | None = None,
 ) -> None:
     """Expert learning curves: evaluation return and task score (degrees) vs env steps.
 
     ``curves`` maps a label (e.g. ``cube seed 3``) to a CSV with columns
     ``steps``, ``return``, ``score``; one line per CSV in each of two panels.
+    The ``selected`` label is drawn thick and marked in the legend.
     """
     if not curves:
         raise ValueError("no learning curve given")
@@ -114,14 +122,21 @@ def plot_learning_curves(
         missing = [column for column in CURVE_COLUMNS if column not in curve.columns]
         if missing:
             raise ValueError(f"{csv_path}: learning curve lacks columns {missing}")
-        ax_return.plot(curve["steps"], curve["return"], label=label)
-        ax_score.plot(curve["steps"], curve["score"], label=label)
+        chosen = label == selected
+        style = {
+            "linewidth": 2.5 if chosen else 1.0,
+            "label": f"{label} (selected)" if chosen else label,
+        }
+        ax_return.plot(curve["steps"], curve["return"], **style)
+        ax_score.plot(curve["steps"], curve["score"], **style)
     ax_return.set_ylabel("evaluation return")
     ax_score.set_ylabel("task score [deg]")
     for ax in (ax_return, ax_score):
         ax.set_xlabel("environment steps")
         ax.grid(True, alpha=0.3)
     ax_score.legend()
+    if title:
+        fig.suptitle(title)
     fig.tight_layout()
     _save(fig, path)
 

@@ -295,12 +295,15 @@ def record_rollout(
     reset_mode: str = "settle",
     seed: int = 0,
     deterministic: bool = True,
+    name: str | None = None,
 ) -> RolloutSummary:
     """Run one episode of a PPO policy on ``object_name`` and write it as a rerun ``.rrd``.
 
     ``model_path`` is a stable-baselines3 PPO ``.zip``; ``None`` holds every action
-    at zero. ``seed`` seeds the reset (and stochastic actions). The file appears
-    at ``out_path`` only once complete; on failure nothing is left there.
+    at zero. ``seed`` seeds the reset (and stochastic actions). ``name`` is the
+    recording's name in the viewer (default: the model file's name and the
+    object). The file appears at ``out_path`` only once complete; on failure
+    nothing is left there.
     """
     get_object(object_name)  # an unknown name fails here, before any work
     model = Path(model_path) if model_path is not None else None
@@ -323,6 +326,7 @@ def record_rollout(
             "init_noise": init_noise,
             "reward": reward,
             "solver_iterations": solver_iterations,
+            "reset_mode": reset_mode,
             "seed": seed,
             "deterministic": deterministic,
         }
@@ -330,7 +334,7 @@ def record_rollout(
         with atomic_path(out_path) as tmp:
             rec.save(tmp, default_blueprint=_blueprint())
             try:
-                rec.send_recording_name(f"{Path(policy_label).name} on {object_name}")
+                rec.send_recording_name(name or f"{Path(policy_label).name} on {object_name}")
                 rec.send_property("cpd", rr.AnyValues(policy=policy_label, **inputs))
                 summary = _record_episode(rec, env, policy, seed)
             finally:

@@ -44,9 +44,9 @@ STAGE_MODULES = {
     "manifest": ["provenance.py"],
     "distill": ["sim", "evaluate.py", "experts.py", "demos.py", "distill", "continual.py"],
     "evaluate_expert": ["sim", "evaluate.py", "experts.py", "continual.py"],
-    "tables": ["continual.py", "tables.py"],
+    "tables": ["continual.py", "tables.py", "html.py"],
     "figures": ["continual.py", "tables.py", "figures.py"],
-    "paper": ["continual.py", "paper.py", "findings.py", "data/paper_results.csv"],
+    "paper": ["continual.py", "paper.py", "findings.py", "html.py", "data/paper_results.csv"],
 }
 CODE = {stage: code_hash(modules) for stage, modules in STAGE_MODULES.items()}
 
@@ -167,24 +167,30 @@ CPD_TABLE = {
     "long": result("tables/cpd_M{M}_long.csv"),
     "metrics": result("tables/metrics_M{M}.csv"),
     "metrics_markdown": result("tables/metrics_M{M}.md"),
+    "html": result("tables/cpd_M{M}.html"),
+    "metrics_html": result("tables/metrics_M{M}.html"),
     "provenance": result("tables/cpd_M{M}.json"),
 }
 LOSS_TABLE = {
     "table": result("tables/loss.csv"),
     "markdown": result("tables/loss.md"),
     "long": result("tables/loss_long.csv"),
+    "html": result("tables/loss.html"),
     "provenance": result("tables/loss.json"),
 }
 BASELINES_TABLE = {
     "table": result("tables/baselines.csv"),
     "markdown": result("tables/baselines.md"),
     "long": result("tables/baselines_long.csv"),
+    "html": result("tables/baselines.html"),
     "provenance": result("tables/baselines.json"),
 }
 PAPER_COMPARISON = {
     "table": result("tables/paper_comparison.csv"),
     "markdown": result("tables/paper_comparison.md"),
+    "html": result("tables/paper_comparison.html"),
     "findings": result("findings.md"),
+    "findings_html": result("findings.html"),
 }
 FIGURE = {
     "scores_replay": result("figures/scores_{strategy}_M{M}.png"),
@@ -343,3 +349,7 @@ def paper_comparison_inputs():
         "baselines": BASELINES_TABLE["long"],
         "experts": expert_scores(),
     }
+
+# One colour scale for every score heatmap (degrees, centred on 0), so colours
+# compare across strategies and memory sizes.
+SCORE_LIMIT_DEG = 300

@@ -8,8 +8,9 @@ rule table_cpd:
         configured,
         unpack(cpd_table_inputs),
     output:
-        table=report(
-            CPD_TABLE["table"],
+        table=CPD_TABLE["table"],
+        html=report(
+            CPD_TABLE["html"],
             caption="../report/table_cpd.rst",
             category="Tables",
             subcategory="Replay strategies (Table III)",
@@ -18,8 +19,9 @@ rule table_cpd:
         markdown=CPD_TABLE["markdown"],
         long=CPD_TABLE["long"],
         provenance=CPD_TABLE["provenance"],
-        metrics=report(
-            CPD_TABLE["metrics"],
+        metrics=CPD_TABLE["metrics"],
+        metrics_html=report(
+            CPD_TABLE["metrics_html"],
             caption="../report/table_metrics.rst",
             category="Tables",
             subcategory="Continual-learning metrics",
@@ -50,8 +52,9 @@ rule table_loss:
         configured,
         **loss_table_inputs(),
     output:
-        table=report(
-            LOSS_TABLE["table"],
+        table=LOSS_TABLE["table"],
+        html=report(
+            LOSS_TABLE["html"],
             caption="../report/table_loss.rst",
             category="Tables",
             subcategory="Losses (Table I)",
@@ -83,8 +86,9 @@ rule table_baselines:
         configured,
         **baselines_table_inputs(),
     output:
-        table=report(
-            BASELINES_TABLE["table"],
+        table=BASELINES_TABLE["table"],
+        html=report(
+            BASELINES_TABLE["html"],
             caption="../report/table_baselines.rst",
             category="Tables",
             subcategory="Baselines (Table II)",
@@ -118,14 +122,16 @@ rule paper_comparison:
         **paper_comparison_inputs(),
     output:
         table=PAPER_COMPARISON["table"],
-        markdown=report(
-            PAPER_COMPARISON["markdown"],
+        markdown=PAPER_COMPARISON["markdown"],
+        html=report(
+            PAPER_COMPARISON["html"],
             caption="../report/paper_comparison.rst",
             category="Against the paper",
             labels={"table": "paper comparison"},
         ),
-        findings=report(
-            PAPER_COMPARISON["findings"],
+        findings=PAPER_COMPARISON["findings"],
+        findings_html=report(
+            PAPER_COMPARISON["findings_html"],
             caption="../report/findings.rst",
             category="Against the paper",
             labels={"table": "findings"},
@@ -165,6 +171,7 @@ rule figure_scores_replay:
     params:
         missing=missing_inputs,
         figure="score_matrix",
+        score_limit=SCORE_LIMIT_DEG,
         title="{strategy}, M = {M} episodes",
         stream=list(CONFIG.objects),
         code=CODE["figures"],
@@ -198,6 +205,7 @@ rule figure_scores_baseline:
     params:
         missing=missing_inputs,
         figure="score_matrix",
+        score_limit=SCORE_LIMIT_DEG,
         title="{strategy}",
         stream=list(CONFIG.objects),
         code=CODE["figures"],
@@ -251,6 +259,7 @@ rule figure_learning_curves:
     input:
         configured,
         curves=candidates("evaluations"),
+        selection=SELECTED["selection"],
     output:
         report(
             FIGURE["learning_curves"],

@@ -1,5 +1,8 @@
 """One figure of the results, chosen by the rule's ``figure`` param; see cpd.figures."""
 
+import json
+from pathlib import Path
+
 from cpd.continual import read_stream_scores
 from cpd.figures import plot_avg_vs_memory, plot_learning_curves, plot_score_matrix
 from cpd.provenance import log_to
@@ -12,7 +15,7 @@ output = snakemake.output[0]
 
 def score_matrix() -> None:
     runs = [read_stream_scores(path, params.stream) for path in snakemake.input.scores]
-    plot_score_matrix(output, runs, params.stream, params.title)
+    plot_score_matrix(output, runs, params.stream, params.title, limit=params.score_limit)
 
 
 def avg_vs_memory() -> None:
@@ -36,7 +39,9 @@ def learning_curves() -> None:
         f"{name} seed {seed}": path
         for seed, path in zip(params.seeds, snakemake.input.curves, strict=True)
     }
-    plot_learning_curves(output, curves)
+    chosen = json.loads(Path(snakemake.input.selection).read_text())["seed"]
+    title = f"Expert learning curves: {name}"
+    plot_learning_curves(output, curves, title, selected=f"{name} seed {chosen}")
 
 
 FIGURES = {

@@ -3,6 +3,7 @@ see cpd.paper and cpd.findings."""
 
 from cpd.continual import read_expert_scores
 from cpd.findings import check_findings, findings_markdown
+from cpd.html import write_html
 from cpd.paper import compare, comparison_markdown, load_paper, our_cells
 from cpd.provenance import atomic_path, log_to
 from cpd.tables import write_csv
@@ -26,3 +27,5 @@ note = (
 )
 with atomic_path(snakemake.output.findings) as tmp:
     tmp.write_text(findings_markdown(check_findings(comparison, stream), note), encoding="utf-8")
+write_html(snakemake.output.markdown, snakemake.output.html, "Against the paper")
+write_html(snakemake.output.findings, snakemake.output.findings_html, "Findings")

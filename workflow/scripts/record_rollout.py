@@ -18,6 +18,7 @@ def compute() -> None:
         snakemake.output[0],
         **PhysicsConfig.from_dict(snakemake.params.physics).env_kwargs(),
         seed=RecordConfig.from_dict(snakemake.params.record).seed,
+        name=f"{snakemake.wildcards.policy} on {snakemake.wildcards.object}",
     )
 
 

@@ -2,6 +2,7 @@
 see cpd.tables.cpd_table and cpd.tables.metrics_table."""
 
 from cpd.continual import read_expert_scores, read_score_runs
+from cpd.html import write_html
 from cpd.provenance import log_to, write_table_provenance
 from cpd.tables import cpd_table, cpd_table_long, metrics_table, write_csv, write_markdown
 
@@ -28,3 +29,5 @@ write_table_provenance(
     snakemake.params.code,
     [path for path in snakemake.input if path],
 )
+write_html(output.markdown, output.html, f"Table III, M = {snakemake.wildcards.M}")
+write_html(output.metrics_markdown, output.metrics_html, f"Metrics, M = {snakemake.wildcards.M}")

@@ -2,6 +2,7 @@
 cpd.tables.loss_table."""
 
 from cpd.continual import read_expert_scores, read_score_runs
+from cpd.html import write_html
 from cpd.provenance import log_to, write_table_provenance
 from cpd.tables import loss_table, loss_table_long, write_csv, write_markdown
 
@@ -24,3 +25,4 @@ write_table_provenance(
     snakemake.params.code,
     [path for path in snakemake.input if path],
 )
+write_html(output.markdown, output.html, "Table I: losses")
