@@ -271,6 +271,7 @@ class Config:
     strategies: tuple[str, ...]
     memory_sizes: tuple[int, ...]  # episodes
     losses: tuple[str, ...]
+    unseen_objects: tuple[str, ...]
     runs: int
     eval: EvalConfig
 
@@ -290,6 +291,7 @@ class Config:
             strategies=tuple(data["strategies"]),
             memory_sizes=tuple(data["memory_sizes"]),
             losses=tuple(data["losses"]),
+            unseen_objects=tuple(data["unseen_objects"]),
             runs=int(data["runs"]),
             eval=EvalConfig.from_dict(data["eval"]),
         )

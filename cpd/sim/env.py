@@ -97,7 +97,8 @@ class InHandRotationEnv(gym.Env):
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, (obs_size,), np.float32)
         self.action_space = gym.spaces.Box(-1.0, 1.0, (2 * N_FINGERS,), np.float32)
         self._one_hot = np.zeros(len(OBJECT_NAMES))
-        self._one_hot[OBJECT_NAMES.index(spec.identity)] = 1.0
+        if not spec.unseen:  # an unseen object is none of the stream's
+            self._one_hot[OBJECT_NAMES.index(spec.identity)] = 1.0
         # Ramp limit per substep, cumulative within one action: rate * dt * (j + 1).
         self._ramp = (TORQUE_RATE * bullet_time_step) * np.arange(1, self.n_substeps + 1)[:, None]
         self._settled = False

@@ -19,6 +19,8 @@ _RGBA = {
     "cross": "0 0 0.8 1",
     "bunny": "0.996 0.510 0.549 1",
     "teddy": "0.898 0 0 1",
+    "cylinder": "0.9 0.7 0.1 1",
+    "plank": "0.6 0.4 0.2 1",
 }
 
 
@@ -31,8 +33,8 @@ class Part:
     its own shape, which a single compound link would not reproduce.
     """
 
-    shape: str  # "box" or "mesh"
-    size: tuple[float, float, float]  # box extents, or mesh scale
+    shape: str  # "box", "cylinder" or "mesh"
+    size: tuple[float, float, float]  # box extents, (radius, length, unused), or mesh scale
     mass: float
     xyz: tuple[float, float, float] = (0.0, 0.0, 0.0)
     rpy: tuple[float, float, float] = (0.0, 0.0, 0.0)
@@ -48,6 +50,8 @@ class ObjectSpec:
     lateral_friction: float = 1.2
     #: the stream object a geometry variant stands for: its one-hot slot and colour
     variant_of: str = ""
+    #: an object never in the stream: observed with an all-zero one-hot
+    unseen: bool = False
 
     @property
     def identity(self) -> str:
@@ -68,6 +72,8 @@ class ObjectSpec:
             origin = f'<origin xyz="{_fmt(part.xyz)}" rpy="{_fmt(part.rpy)}"/>'
             if part.shape == "box":
                 geometry = f'<box size="{_fmt(part.size)}"/>'
+            elif part.shape == "cylinder":
+                geometry = f'<cylinder radius="{part.size[0]}" length="{part.size[1]}"/>'
             else:
                 geometry = f'<mesh filename="{self.mesh_path(part)}" scale="{_fmt(part.size)}"/>'
             link = f"{self.name}_{index}"
@@ -152,10 +158,21 @@ VARIANTS: dict[str, ObjectSpec] = {
 OBJECT_NAMES: tuple[str, ...] = tuple(sorted(CATALOG))
 
 
+#: Objects never in any stream, to test how policies generalise (one-hot all zeros).
+UNSEEN: dict[str, ObjectSpec] = {
+    spec.name: spec
+    for spec in (
+        ObjectSpec("cylinder", (Part("cylinder", (0.5, 1.0, 0.0), 0.01),), unseen=True),
+        ObjectSpec("plank", (Part("box", (0.5, 1.6, 1.0), 0.005, rpy=(0, 0, 0.4)),), unseen=True),
+    )
+}
+UNSEEN_NAMES: tuple[str, ...] = tuple(sorted(UNSEEN))
+
+
 def get_object(name: str) -> ObjectSpec:
     """The catalog entry for ``name``; unknown names are an error, never a fallback."""
     try:
-        return CATALOG.get(name) or VARIANTS[name]
+        return CATALOG.get(name) or VARIANTS.get(name) or UNSEEN[name]
     except KeyError:
-        valid = ", ".join((*OBJECT_NAMES, *VARIANTS))
+        valid = ", ".join((*OBJECT_NAMES, *VARIANTS, *UNSEEN))
         raise ValueError(f"unknown object {name!r}; valid objects: {valid}") from None

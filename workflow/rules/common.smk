@@ -46,6 +46,7 @@ STAGE_MODULES = {
     "evaluate_expert": ["sim", "evaluate.py", "experts.py", "continual.py"],
     "tables": ["continual.py", "tables.py", "html.py"],
     "figures": ["continual.py", "tables.py", "figures.py"],
+    "unseen": ["sim", "evaluate.py", "inputs.py", "generalisation.py", "tables.py", "html.py"],
     "paper": ["continual.py", "paper.py", "findings.py", "html.py", "data/paper_results.csv"],
 }
 CODE = {stage: code_hash(modules) for stage, modules in STAGE_MODULES.items()}
@@ -192,6 +193,11 @@ PAPER_COMPARISON = {
     "findings": result("findings.md"),
     "findings_html": result("findings.html"),
 }
+UNSEEN_TABLE = {
+    "table": result("tables/unseen.csv"),
+    "markdown": result("tables/unseen.md"),
+    "html": result("tables/unseen.html"),
+}
 FIGURE = {
     "scores_replay": result("figures/scores_{strategy}_M{M}.png"),
     "scores_baseline": result("figures/scores_{strategy}.png"),
@@ -276,6 +282,7 @@ def cpd_results():
         *LOSS_TABLE.values(),
         *BASELINES_TABLE.values(),
         *PAPER_COMPARISON.values(),
+        *(UNSEEN_TABLE.values() if CONFIG.unseen_objects else []),
         *expand(FIGURE["scores_replay"], strategy=replay, M=CONFIG.memory_sizes),
         *expand(FIGURE["scores_baseline"], strategy=baselines),
         *([FIGURE["avg_vs_memory"]] if replay else []),
@@ -353,3 +360,28 @@ def paper_comparison_inputs():
 # One colour scale for every score heatmap (degrees, centred on 0), so colours
 # compare across strategies and memory sizes.
 SCORE_LIMIT_DEG = 300
+
+
+def unseen_policy_models():
+    """Every selected expert and every run's final student of each configured setting."""
+    policies = {f"expert-{name}": [SELECTED["model"].format(object=name)] for name in CONFIG.objects}
+    for strategy in CONFIG.strategies:
+        if strategy in REPLAY_STRATEGIES:
+            for m in CONFIG.memory_sizes:
+                policies[f"{strategy}-M{m}"] = [
+                    CPD_RUN["replay"]["student"].format(
+                        strategy=strategy, M=m, loss=CONFIG.distill.loss, run=run
+                    )
+                    for run in range(CONFIG.runs)
+                ]
+        else:
+            policies[strategy] = [
+                CPD_RUN["baseline"]["student"].format(strategy=strategy, loss=CONFIG.distill.loss, run=run)
+                for run in range(CONFIG.runs)
+            ]
+    return policies
+
+
+def unseen_inputs():
+    """The model files of unseen_policy_models, one named input per policy."""
+    return {label.replace("-", "_"): paths for label, paths in unseen_policy_models().items()}

@@ -154,6 +154,40 @@ rule paper_comparison:
         "../scripts/paper_comparison.py"
 
 
+rule score_unseen:
+    input:
+        configured,
+        **unseen_inputs(),
+    output:
+        table=UNSEEN_TABLE["table"],
+        markdown=UNSEEN_TABLE["markdown"],
+        html=report(
+            UNSEEN_TABLE["html"],
+            caption="../report/table_unseen.rst",
+            category="Tables",
+            subcategory="Unseen objects",
+            labels={"table": "unseen"},
+        ),
+    params:
+        missing=missing_inputs,
+        policies=list(unseen_policy_models()),
+        objects=list(CONFIG.unseen_objects),
+        eval=SECTION["eval"],
+        physics=SECTION["physics"],
+        code=CODE["unseen"],
+    log:
+        log_path("score_unseen", "unseen"),
+    benchmark:
+        benchmark_path("score_unseen", "unseen")
+    threads: 1
+    resources:
+        mem_mb=2000,
+    conda:
+        "../envs/cpd.yaml"
+    script:
+        "../scripts/score_unseen.py"
+
+
 rule figure_scores_replay:
     input:
         configured,

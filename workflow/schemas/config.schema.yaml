@@ -168,6 +168,14 @@ properties:
     items:
       $ref: "#/$defs/loss"
     default: [mse, nll, kl]
+  unseen_objects:
+    description: >-
+      Objects never in the stream (all-zero one-hot) on which every expert and
+      final student is scored (results/tables/unseen.csv).
+    type: array
+    uniqueItems: true
+    items: {type: string, enum: [cylinder, plank]}
+    default: [cylinder, plank]
   runs:
     description: Independent distillation runs (seeds 0 .. runs-1) per setting.
     type: integer

@@ -1,0 +1,53 @@
+"""Beyond the paper: experts and final students scored on objects never in the stream.
+
+Unseen objects (``cpd.sim.objects.UNSEEN``) are observed with an all-zero
+one-hot, so a policy cannot tell which object it holds and must act on the
+object's state alone. Every policy is evaluated as the tables' rows are
+(deterministic actions, the experts' evaluation episodes).
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+import pandas as pd
+
+from cpd.config import PhysicsConfig
+from cpd.evaluate import evaluate_policy
+from cpd.inputs import load_model
+
+COLUMNS = ["policy", "object", "mean", "std", "n_models"]
+
+
+def score_unseen(
+    policies: Mapping[str, Sequence[str | os.PathLike[str]]],
+    objects: Sequence[str],
+    physics: PhysicsConfig,
+    episodes: int,
+    seed: int,
+) -> pd.DataFrame:
+    """Mean and std over a policy's models (e.g. runs) of its mean score (degrees) per object.
+
+    ``policies`` maps a label (``expert-cube``, ``ReplayBR-M100``) to its model
+    files; each is scored on every unseen object on ``episodes`` episodes.
+    """
+    records = []
+    for label, paths in policies.items():
+        models = [load_model(path, producer="distill or select_expert") for path in paths]
+        for name in objects:
+            means = [
+                evaluate_policy(model, name, physics, episodes, seed).mean_score for model in models
+            ]
+            std = float(np.std(means, ddof=1)) if len(means) > 1 else float("nan")
+            records.append(
+                {
+                    "policy": label,
+                    "object": name,
+                    "mean": float(np.mean(means)),
+                    "std": std,
+                    "n_models": len(means),
+                }
+            )
+    return pd.DataFrame.from_records(records, columns=COLUMNS)
