@@ -235,9 +235,9 @@ def _load_policy(
         zero = np.zeros(env.action_space.shape, dtype=np.float32)
         return (lambda _observation: zero), None
     # Imported here: stable-baselines3 (and torch) take seconds to import.
-    from stable_baselines3 import PPO
+    from cpd.inputs import load_model
 
-    model = PPO.load(model_path, device="cpu")
+    model = load_model(model_path, producer="select_expert or distill")
     if model.observation_space.shape != env.observation_space.shape:
         raise ValueError(
             f"{model_path}: policy expects observations of shape {model.observation_space.shape}, "

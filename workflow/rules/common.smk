@@ -40,7 +40,7 @@ STAGE_MODULES = {
     "experts": ["sim", "experts.py", "evaluate.py"],
     "select": ["experts.py"],
     "demos": ["sim", "experts.py", "evaluate.py", "demos.py"],
-    "record": ["sim", "record.py"],
+    "record": ["sim", "record.py", "inputs.py"],
     "manifest": ["provenance.py"],
     "distill": ["sim", "evaluate.py", "experts.py", "demos.py", "distill", "continual.py"],
     "evaluate_expert": ["sim", "evaluate.py", "experts.py", "continual.py"],
