@@ -37,15 +37,18 @@ wildcard_constraints:
 # param of the stage's rules, so editing a module reruns exactly the stages that
 # run it, and their descendants through the files they make.
 STAGE_MODULES = {
-    "experts": ["sim", "experts.py", "evaluate.py"],
-    "select": ["experts.py"],
-    "demos": ["sim", "experts.py", "evaluate.py", "demos.py"],
-    "record": ["sim", "record.py", "inputs.py"],
+    "experts": ["sim", "experts.py", "evaluate.py", "provenance.py"],
+    "select": ["experts.py", "provenance.py"],
+    "demos": ["sim", "experts.py", "evaluate.py", "demos.py", "inputs.py", "provenance.py"],
+    "record": ["sim", "record.py", "inputs.py", "provenance.py"],
     "manifest": ["provenance.py"],
-    "distill": ["sim", "evaluate.py", "experts.py", "demos.py", "distill", "continual.py"],
-    "evaluate_expert": ["sim", "evaluate.py", "experts.py", "continual.py"],
-    "tables": ["continual.py", "tables.py", "html.py"],
-    "figures": ["continual.py", "tables.py", "figures.py"],
+    "distill": [
+        "sim", "evaluate.py", "experts.py", "demos.py", "distill", "continual.py", "inputs.py",
+        "provenance.py",
+    ],
+    "evaluate_expert": ["sim", "evaluate.py", "experts.py", "continual.py", "inputs.py", "provenance.py"],
+    "tables": ["continual.py", "tables.py", "html.py", "provenance.py"],
+    "figures": ["continual.py", "tables.py", "figures.py", "provenance.py"],
     "unseen": ["sim", "evaluate.py", "inputs.py", "generalisation.py", "tables.py", "html.py"],
     "paper": ["continual.py", "paper.py", "findings.py", "html.py", "data/paper_results.csv"],
 }
