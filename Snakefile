@@ -2,6 +2,7 @@
 # The table of contents: configuration, one file of rules per stage, the target.
 # See README.md for how to run each scale and workflow/schemas for every setting.
 
+from snakemake.logging import logger
 from snakemake.utils import min_version
 
 from cpd.config import check_config_files, validate_config
@@ -29,6 +30,10 @@ include: "workflow/rules/distill.smk"
 include: "workflow/rules/tables.smk"
 include: "workflow/rules/recordings.smk"
 include: "workflow/rules/manifest.smk"
+
+
+for stale in set_aside_stale(made_from()):
+    logger.warning(f"{stale}: made from inputs that are gone; moved to {stale}.stale to rebuild it")
 
 
 rule all:

@@ -36,7 +36,7 @@ log = logging.getLogger(__name__)
 CACHE_ENV = "CPD_CACHE"
 DEFAULT_LOCATION = Path("~/.cache/cpd")
 #: Params that say where, not what: they never enter a key.
-IGNORED_PARAMS = frozenset({"missing", "checkpoint_dir"})
+IGNORED_PARAMS = frozenset({"checkpoint_dir"})
 ENTRY_FILE = "entry.json"
 
 

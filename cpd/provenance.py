@@ -286,3 +286,21 @@ def _log_uncaught(kind: type[BaseException], error: BaseException, trace: Any) -
     """A job that dies still says why in its log, not only on the terminal."""
     logging.getLogger("cpd").critical("job failed", exc_info=(kind, error, trace))
     sys.__excepthook__(kind, error, trace)
+
+
+def set_aside_stale(made_from: Mapping[str, Iterable[str]]) -> list[str]:
+    """Move aside each existing output whose inputs are not all there; return what moved.
+
+    Snakemake leaves a present output alone when an intermediate input has
+    gone (deleted, or removed by a job that failed), so a table could outlive
+    the runs it summarises. An output moved to ``NAME.stale`` is missing to
+    Snakemake, which then rebuilds it and its missing inputs. ``made_from``
+    maps outputs to inputs in stream order (runs before the tables that read
+    them), so a chain is set aside in one pass.
+    """
+    moved = []
+    for output, inputs in made_from.items():
+        if os.path.exists(output) and not all(os.path.exists(path) for path in inputs):
+            os.replace(output, output + ".stale")
+            moved.append(output)
+    return moved

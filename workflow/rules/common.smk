@@ -1,11 +1,11 @@
 # Shared by every stage: the typed config, per-stage code hashes, the paths of
 # every artifact (built here only), and input functions.
 
-import os
+from types import SimpleNamespace
 
 from cpd.config import Config
 from cpd.continual import relevant_distill_settings
-from cpd.provenance import canonical, code_hash
+from cpd.provenance import canonical, code_hash, set_aside_stale
 
 
 # Cross-field checks the schema cannot express (e.g. PPO budgets in whole
@@ -315,17 +315,6 @@ def cpd_run_outputs():
     ]
 
 
-def missing_inputs(wildcards, input):
-    """The job's inputs that do not exist now, as a rerun-triggering param.
-
-    Snakemake leaves a present output alone when an intermediate input has
-    gone (deleted, or removed by a failed job), so a table could outlive the
-    runs it summarises. Recorded as [] when the job ran, this param differs
-    as soon as an input is missing, and the job reruns with its producers.
-    """
-    return sorted(path for path in input if not os.path.exists(path))
-
-
 def configured(wildcards):
     """No files: refuses a target whose wildcards name values outside the config.
 
@@ -388,3 +377,40 @@ def unseen_policy_models():
 def unseen_inputs():
     """The model files of unseen_policy_models, one named input per policy."""
     return {label.replace("-", "_"): paths for label, paths in unseen_policy_models().items()}
+
+
+def made_from():
+    """Results and the inputs they were made from, producers before consumers.
+
+    Checked by set_aside_stale before Snakemake plans: an output whose inputs
+    have gone is moved aside, so it is rebuilt instead of reported up to date.
+    """
+    loss = CONFIG.distill.loss
+    chain = {}
+    for name in CONFIG.objects:
+        chain[DEMOS.format(object=name)] = [SELECTED["model"].format(object=name)]
+        chain[EXPERT_SCORES["scores"].format(object=name)] = [SELECTED["model"].format(object=name)]
+    demos = expand(DEMOS, object=CONFIG.objects)
+    for strategy in CONFIG.strategies:
+        for memory_size in CONFIG.memory_sizes if strategy in REPLAY_STRATEGIES else [None]:
+            for path in score_runs(strategy, memory_size, loss):
+                chain[path] = demos
+    for run_loss in CONFIG.losses:
+        for path in score_runs("Joint", loss=run_loss):
+            chain[path] = demos
+    for m in CONFIG.memory_sizes:
+        chain[CPD_TABLE["table"].format(M=m)] = flat(cpd_table_inputs(SimpleNamespace(M=str(m))))
+    chain[LOSS_TABLE["table"]] = flat(loss_table_inputs())
+    chain[BASELINES_TABLE["table"]] = flat(baselines_table_inputs())
+    chain[PAPER_COMPARISON["table"]] = flat(paper_comparison_inputs())
+    if CONFIG.unseen_objects:
+        chain[UNSEEN_TABLE["table"]] = flat(unseen_inputs())
+    return chain
+
+
+def flat(named_inputs):
+    """The paths of an input mapping whose values are paths or lists of paths."""
+    paths = []
+    for value in named_inputs.values():
+        paths.extend([value] if isinstance(value, str) else value)
+    return paths

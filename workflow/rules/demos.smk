@@ -8,7 +8,6 @@ rule sample_demos:
     output:
         DEMOS,
     params:
-        missing=missing_inputs,
         demos=SECTION["demos"],
         physics=SECTION["physics"],
         code=CODE["demos"],

@@ -13,7 +13,6 @@ rule distill_replay:
     wildcard_constraints:
         strategy="|".join(REPLAY_STRATEGIES),
     params:
-        missing=missing_inputs,
         strategy="{strategy}",
         memory_size="{M}",
         stream=list(CONFIG.objects),
@@ -44,7 +43,6 @@ rule distill_baseline:
     wildcard_constraints:
         strategy="|".join(BASELINE_STRATEGIES),
     params:
-        missing=missing_inputs,
         strategy="{strategy}",
         memory_size=None,
         stream=list(CONFIG.objects),
@@ -73,7 +71,6 @@ rule distill_joint:
         **CPD_RUN["joint"],
         students=students_after(CPD_RUN_DIR["joint"], ["joint"]),
     params:
-        missing=missing_inputs,
         strategy="Joint",
         memory_size=None,
         stream=list(CONFIG.objects),
@@ -101,7 +98,6 @@ rule evaluate_expert:
     output:
         **EXPERT_SCORES,
     params:
-        missing=missing_inputs,
         eval=SECTION["eval"],
         physics=SECTION["physics"],
         code=CODE["evaluate_expert"],

@@ -34,7 +34,6 @@ rule select_expert:
     output:
         **SELECTED,
     params:
-        missing=missing_inputs,
         seeds=list(CONFIG.expert_seeds),
         code=CODE["select"],
     log:

@@ -10,7 +10,6 @@ rule manifest:
     output:
         MANIFEST,
     params:
-        missing=missing_inputs,
         code=CODE["manifest"],
     log:
         log_path("manifest", "manifest"),

@@ -8,7 +8,6 @@ rule record_rollout:
     output:
         RECORDING,
     params:
-        missing=missing_inputs,
         physics=SECTION["physics"],
         record=SECTION["record"],
         code=CODE["record"],

@@ -29,7 +29,6 @@ rule table_cpd:
         ),
         metrics_markdown=CPD_TABLE["metrics_markdown"],
     params:
-        missing=missing_inputs,
         strategies=list(CONFIG.strategies),
         stream=list(CONFIG.objects),
         loss=CONFIG.distill.loss,
@@ -64,7 +63,6 @@ rule table_loss:
         long=LOSS_TABLE["long"],
         provenance=LOSS_TABLE["provenance"],
     params:
-        missing=missing_inputs,
         losses=list(CONFIG.losses),
         stream=list(CONFIG.objects),
         code=CODE["tables"],
@@ -98,7 +96,6 @@ rule table_baselines:
         long=BASELINES_TABLE["long"],
         provenance=BASELINES_TABLE["provenance"],
     params:
-        missing=missing_inputs,
         strategies=BASELINE_STRATEGIES,
         stream=list(CONFIG.objects),
         loss=CONFIG.distill.loss,
@@ -137,7 +134,6 @@ rule paper_comparison:
             labels={"table": "findings"},
         ),
     params:
-        missing=missing_inputs,
         memory_sizes=list(CONFIG.memory_sizes),
         stream=list(CONFIG.objects),
         code=CODE["paper"],
@@ -169,7 +165,6 @@ rule score_unseen:
             labels={"table": "unseen"},
         ),
     params:
-        missing=missing_inputs,
         policies=list(unseen_policy_models()),
         objects=list(CONFIG.unseen_objects),
         eval=SECTION["eval"],
@@ -203,7 +198,6 @@ rule figure_scores_replay:
     wildcard_constraints:
         strategy="|".join(REPLAY_STRATEGIES),
     params:
-        missing=missing_inputs,
         figure="score_matrix",
         score_limit=SCORE_LIMIT_DEG,
         title="{strategy}, M = {M} episodes",
@@ -237,7 +231,6 @@ rule figure_scores_baseline:
     wildcard_constraints:
         strategy="|".join(BASELINE_STRATEGIES),
     params:
-        missing=missing_inputs,
         figure="score_matrix",
         score_limit=SCORE_LIMIT_DEG,
         title="{strategy}",
@@ -268,7 +261,6 @@ rule figure_avg_vs_memory:
             subcategory="Memory size",
         ),
     params:
-        missing=missing_inputs,
         figure="avg_vs_memory",
         strategies=list(CONFIG.strategies),
         replay=REPLAY_STRATEGIES,
@@ -303,7 +295,6 @@ rule figure_learning_curves:
             labels={"object": "{object}"},
         ),
     params:
-        missing=missing_inputs,
         figure="learning_curves",
         seeds=list(CONFIG.expert_seeds),
         code=CODE["figures"],
