@@ -13,10 +13,12 @@ import time
 from pathlib import Path
 
 import pytest
+import torch
 import yaml
 from conftest import SMOKE, SMOKE_RESULTS, SNAKEMAKE, copy_workflow, snakemake
 
 from cpd.cache import CACHE_ENV
+from cpd.experts import load_expert
 
 # PPO budgets long enough (10 rollouts) to kill an expert half-way.
 DRILL = "drill.yaml"
@@ -103,7 +105,9 @@ def test_kill_during_an_expert_resumes_it_to_the_same_expert(reference: Path, tm
     resumed = re.search(r"training rect seed 1 from step (\d+) to 1000", log)
     assert resumed and int(resumed[1]) >= 500, log[-2000:]
     expert = f"{SMOKE_RESULTS}/experts/rect/seed1/final_model.zip"
-    assert (directory / expert).read_bytes() == (reference / expert).read_bytes()
+    resumed_weights = load_expert(directory / expert).policy.state_dict()
+    for name, value in load_expert(reference / expert).policy.state_dict().items():
+        assert torch.equal(resumed_weights[name], value), name  # zips hold timestamps
     assert_same_table(directory, reference)
 
 
