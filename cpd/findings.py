@@ -63,12 +63,16 @@ def check_findings(comparison: pd.DataFrame, stream: Sequence[str]) -> list[Find
     cumulative = cells.get("baselines", "Cumulative", "", last, "Avg")
     ok = None
     if naive is not None and cumulative is not None:
-        ok = bool(naive.ours < 0.5 * cumulative.ours and naive.ci_high < cumulative.ci_low)
+        ok = bool(
+            cumulative.ours > 0
+            and naive.ours < 0.5 * cumulative.ours
+            and naive.ci_high < cumulative.ci_low
+        )
     findings.append(
         Finding(
             "Naive forgets catastrophically",
-            "Naive's Avg after the last experience is below half of Cumulative's, "
-            "and their 95% intervals do not overlap",
+            "Cumulative's Avg after the last experience is positive, Naive's is below "
+            "half of it, and their 95% intervals do not overlap",
             "Naive 21, Cumulative 139",
             f"Naive {_fmt(naive)}, Cumulative {_fmt(cumulative)}",
             ok,
@@ -81,13 +85,17 @@ def check_findings(comparison: pd.DataFrame, stream: Sequence[str]) -> list[Find
         present = {s: c for s, c in replay.items() if c is not None}
         ok = None
         if reference is not None and present:
-            ok = all(c.ours >= 0.9 * reference.ours for c in present.values())
+            # A reference that does not rotate the objects makes "close to it" empty.
+            ok = reference.ours > 0 and all(
+                c.ours >= 0.9 * reference.ours for c in present.values()
+            )
         paper = {"1000": "162-174 vs 170", "100": "156-170 vs 170"}[memory_size]
         ours = ", ".join(f"{s} {_fmt(c)}" for s, c in present.items())
         findings.append(
             Finding(
                 f"Replay is close to Cumulative at M = {memory_size}",
-                "every replay strategy's Avg row is at least 90% of Cumulative's",
+                "Cumulative's Avg row is positive and every replay strategy's is at least "
+                "90% of it",
                 f"replay {paper} (Cumulative)",
                 f"{ours}; Cumulative {_fmt(reference)}" if present else "n/a",
                 ok,
