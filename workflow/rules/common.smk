@@ -1,11 +1,11 @@
 # Shared by every stage: the typed config, per-stage code hashes, the paths of
 # every artifact (built here only), and input functions.
 
-import os
+from types import SimpleNamespace
 
 from cpd.config import Config
 from cpd.continual import relevant_distill_settings
-from cpd.provenance import canonical, code_hash
+from cpd.provenance import canonical, code_hash, set_aside_stale
 
 
 # Cross-field checks the schema cannot express (e.g. PPO budgets in whole
@@ -37,16 +37,20 @@ wildcard_constraints:
 # param of the stage's rules, so editing a module reruns exactly the stages that
 # run it, and their descendants through the files they make.
 STAGE_MODULES = {
-    "experts": ["sim", "experts.py", "evaluate.py"],
-    "select": ["experts.py"],
-    "demos": ["sim", "experts.py", "evaluate.py", "demos.py"],
-    "record": ["sim", "record.py"],
+    "experts": ["sim", "experts.py", "evaluate.py", "provenance.py"],
+    "select": ["experts.py", "provenance.py"],
+    "demos": ["sim", "experts.py", "evaluate.py", "demos.py", "inputs.py", "provenance.py"],
+    "record": ["sim", "record.py", "inputs.py", "provenance.py"],
     "manifest": ["provenance.py"],
-    "distill": ["sim", "evaluate.py", "experts.py", "demos.py", "distill", "continual.py"],
-    "evaluate_expert": ["sim", "evaluate.py", "experts.py", "continual.py"],
-    "tables": ["continual.py", "tables.py"],
-    "figures": ["continual.py", "tables.py", "figures.py"],
-    "paper": ["continual.py", "paper.py", "findings.py", "data/paper_results.csv"],
+    "distill": [
+        "sim", "evaluate.py", "experts.py", "demos.py", "distill", "continual.py", "inputs.py",
+        "provenance.py",
+    ],
+    "evaluate_expert": ["sim", "evaluate.py", "experts.py", "continual.py", "inputs.py", "provenance.py"],
+    "tables": ["continual.py", "tables.py", "html.py", "provenance.py"],
+    "figures": ["continual.py", "tables.py", "figures.py", "provenance.py"],
+    "unseen": ["sim", "evaluate.py", "inputs.py", "generalisation.py", "tables.py", "html.py"],
+    "paper": ["continual.py", "paper.py", "findings.py", "html.py", "data/paper_results.csv"],
 }
 CODE = {stage: code_hash(modules) for stage, modules in STAGE_MODULES.items()}
 
@@ -167,24 +171,35 @@ CPD_TABLE = {
     "long": result("tables/cpd_M{M}_long.csv"),
     "metrics": result("tables/metrics_M{M}.csv"),
     "metrics_markdown": result("tables/metrics_M{M}.md"),
+    "html": result("tables/cpd_M{M}.html"),
+    "metrics_html": result("tables/metrics_M{M}.html"),
     "provenance": result("tables/cpd_M{M}.json"),
 }
 LOSS_TABLE = {
     "table": result("tables/loss.csv"),
     "markdown": result("tables/loss.md"),
     "long": result("tables/loss_long.csv"),
+    "html": result("tables/loss.html"),
     "provenance": result("tables/loss.json"),
 }
 BASELINES_TABLE = {
     "table": result("tables/baselines.csv"),
     "markdown": result("tables/baselines.md"),
     "long": result("tables/baselines_long.csv"),
+    "html": result("tables/baselines.html"),
     "provenance": result("tables/baselines.json"),
 }
 PAPER_COMPARISON = {
     "table": result("tables/paper_comparison.csv"),
     "markdown": result("tables/paper_comparison.md"),
+    "html": result("tables/paper_comparison.html"),
     "findings": result("findings.md"),
+    "findings_html": result("findings.html"),
+}
+UNSEEN_TABLE = {
+    "table": result("tables/unseen.csv"),
+    "markdown": result("tables/unseen.md"),
+    "html": result("tables/unseen.html"),
 }
 FIGURE = {
     "scores_replay": result("figures/scores_{strategy}_M{M}.png"),
@@ -270,6 +285,7 @@ def cpd_results():
         *LOSS_TABLE.values(),
         *BASELINES_TABLE.values(),
         *PAPER_COMPARISON.values(),
+        *(UNSEEN_TABLE.values() if CONFIG.unseen_objects else []),
         *expand(FIGURE["scores_replay"], strategy=replay, M=CONFIG.memory_sizes),
         *expand(FIGURE["scores_baseline"], strategy=baselines),
         *([FIGURE["avg_vs_memory"]] if replay else []),
@@ -297,17 +313,6 @@ def cpd_run_outputs():
         *expand(joint_files, loss=CONFIG.losses, run=runs),
         *expand(list(EXPERT_SCORES.values()), object=CONFIG.objects),
     ]
-
-
-def missing_inputs(wildcards, input):
-    """The job's inputs that do not exist now, as a rerun-triggering param.
-
-    Snakemake leaves a present output alone when an intermediate input has
-    gone (deleted, or removed by a failed job), so a table could outlive the
-    runs it summarises. Recorded as [] when the job ran, this param differs
-    as soon as an input is missing, and the job reruns with its producers.
-    """
-    return sorted(path for path in input if not os.path.exists(path))
 
 
 def configured(wildcards):
@@ -343,3 +348,69 @@ def paper_comparison_inputs():
         "baselines": BASELINES_TABLE["long"],
         "experts": expert_scores(),
     }
+
+# One colour scale for every score heatmap (degrees, centred on 0), so colours
+# compare across strategies and memory sizes.
+SCORE_LIMIT_DEG = 300
+
+
+def unseen_policy_models():
+    """Every selected expert and every run's final student of each configured setting."""
+    policies = {f"expert-{name}": [SELECTED["model"].format(object=name)] for name in CONFIG.objects}
+    for strategy in CONFIG.strategies:
+        if strategy in REPLAY_STRATEGIES:
+            for m in CONFIG.memory_sizes:
+                policies[f"{strategy}-M{m}"] = [
+                    CPD_RUN["replay"]["student"].format(
+                        strategy=strategy, M=m, loss=CONFIG.distill.loss, run=run
+                    )
+                    for run in range(CONFIG.runs)
+                ]
+        else:
+            policies[strategy] = [
+                CPD_RUN["baseline"]["student"].format(strategy=strategy, loss=CONFIG.distill.loss, run=run)
+                for run in range(CONFIG.runs)
+            ]
+    return policies
+
+
+def unseen_inputs():
+    """The model files of unseen_policy_models, one named input per policy."""
+    return {label.replace("-", "_"): paths for label, paths in unseen_policy_models().items()}
+
+
+def made_from():
+    """Results and the inputs they were made from, producers before consumers.
+
+    Checked by set_aside_stale before Snakemake plans: an output whose inputs
+    have gone is moved aside, so it is rebuilt instead of reported up to date.
+    """
+    loss = CONFIG.distill.loss
+    chain = {}
+    for name in CONFIG.objects:
+        chain[DEMOS.format(object=name)] = [SELECTED["model"].format(object=name)]
+        chain[EXPERT_SCORES["scores"].format(object=name)] = [SELECTED["model"].format(object=name)]
+    demos = expand(DEMOS, object=CONFIG.objects)
+    for strategy in CONFIG.strategies:
+        for memory_size in CONFIG.memory_sizes if strategy in REPLAY_STRATEGIES else [None]:
+            for path in score_runs(strategy, memory_size, loss):
+                chain[path] = demos
+    for run_loss in CONFIG.losses:
+        for path in score_runs("Joint", loss=run_loss):
+            chain[path] = demos
+    for m in CONFIG.memory_sizes:
+        chain[CPD_TABLE["table"].format(M=m)] = flat(cpd_table_inputs(SimpleNamespace(M=str(m))))
+    chain[LOSS_TABLE["table"]] = flat(loss_table_inputs())
+    chain[BASELINES_TABLE["table"]] = flat(baselines_table_inputs())
+    chain[PAPER_COMPARISON["table"]] = flat(paper_comparison_inputs())
+    if CONFIG.unseen_objects:
+        chain[UNSEEN_TABLE["table"]] = flat(unseen_inputs())
+    return chain
+
+
+def flat(named_inputs):
+    """The paths of an input mapping whose values are paths or lists of paths."""
+    paths = []
+    for value in named_inputs.values():
+        paths.extend([value] if isinstance(value, str) else value)
+    return paths

@@ -8,8 +8,9 @@ rule table_cpd:
         configured,
         unpack(cpd_table_inputs),
     output:
-        table=report(
-            CPD_TABLE["table"],
+        table=CPD_TABLE["table"],
+        html=report(
+            CPD_TABLE["html"],
             caption="../report/table_cpd.rst",
             category="Tables",
             subcategory="Replay strategies (Table III)",
@@ -18,8 +19,9 @@ rule table_cpd:
         markdown=CPD_TABLE["markdown"],
         long=CPD_TABLE["long"],
         provenance=CPD_TABLE["provenance"],
-        metrics=report(
-            CPD_TABLE["metrics"],
+        metrics=CPD_TABLE["metrics"],
+        metrics_html=report(
+            CPD_TABLE["metrics_html"],
             caption="../report/table_metrics.rst",
             category="Tables",
             subcategory="Continual-learning metrics",
@@ -27,7 +29,6 @@ rule table_cpd:
         ),
         metrics_markdown=CPD_TABLE["metrics_markdown"],
     params:
-        missing=missing_inputs,
         strategies=list(CONFIG.strategies),
         stream=list(CONFIG.objects),
         loss=CONFIG.distill.loss,
@@ -50,8 +51,9 @@ rule table_loss:
         configured,
         **loss_table_inputs(),
     output:
-        table=report(
-            LOSS_TABLE["table"],
+        table=LOSS_TABLE["table"],
+        html=report(
+            LOSS_TABLE["html"],
             caption="../report/table_loss.rst",
             category="Tables",
             subcategory="Losses (Table I)",
@@ -61,7 +63,6 @@ rule table_loss:
         long=LOSS_TABLE["long"],
         provenance=LOSS_TABLE["provenance"],
     params:
-        missing=missing_inputs,
         losses=list(CONFIG.losses),
         stream=list(CONFIG.objects),
         code=CODE["tables"],
@@ -83,8 +84,9 @@ rule table_baselines:
         configured,
         **baselines_table_inputs(),
     output:
-        table=report(
-            BASELINES_TABLE["table"],
+        table=BASELINES_TABLE["table"],
+        html=report(
+            BASELINES_TABLE["html"],
             caption="../report/table_baselines.rst",
             category="Tables",
             subcategory="Baselines (Table II)",
@@ -94,7 +96,6 @@ rule table_baselines:
         long=BASELINES_TABLE["long"],
         provenance=BASELINES_TABLE["provenance"],
     params:
-        missing=missing_inputs,
         strategies=BASELINE_STRATEGIES,
         stream=list(CONFIG.objects),
         loss=CONFIG.distill.loss,
@@ -118,20 +119,21 @@ rule paper_comparison:
         **paper_comparison_inputs(),
     output:
         table=PAPER_COMPARISON["table"],
-        markdown=report(
-            PAPER_COMPARISON["markdown"],
+        markdown=PAPER_COMPARISON["markdown"],
+        html=report(
+            PAPER_COMPARISON["html"],
             caption="../report/paper_comparison.rst",
             category="Against the paper",
             labels={"table": "paper comparison"},
         ),
-        findings=report(
-            PAPER_COMPARISON["findings"],
+        findings=PAPER_COMPARISON["findings"],
+        findings_html=report(
+            PAPER_COMPARISON["findings_html"],
             caption="../report/findings.rst",
             category="Against the paper",
             labels={"table": "findings"},
         ),
     params:
-        missing=missing_inputs,
         memory_sizes=list(CONFIG.memory_sizes),
         stream=list(CONFIG.objects),
         code=CODE["paper"],
@@ -146,6 +148,39 @@ rule paper_comparison:
         "../envs/cpd.yaml"
     script:
         "../scripts/paper_comparison.py"
+
+
+rule score_unseen:
+    input:
+        configured,
+        **unseen_inputs(),
+    output:
+        table=UNSEEN_TABLE["table"],
+        markdown=UNSEEN_TABLE["markdown"],
+        html=report(
+            UNSEEN_TABLE["html"],
+            caption="../report/table_unseen.rst",
+            category="Tables",
+            subcategory="Unseen objects",
+            labels={"table": "unseen"},
+        ),
+    params:
+        policies=list(unseen_policy_models()),
+        objects=list(CONFIG.unseen_objects),
+        eval=SECTION["eval"],
+        physics=SECTION["physics"],
+        code=CODE["unseen"],
+    log:
+        log_path("score_unseen", "unseen"),
+    benchmark:
+        benchmark_path("score_unseen", "unseen")
+    threads: 1
+    resources:
+        mem_mb=2000,
+    conda:
+        "../envs/cpd.yaml"
+    script:
+        "../scripts/score_unseen.py"
 
 
 rule figure_scores_replay:
@@ -163,8 +198,8 @@ rule figure_scores_replay:
     wildcard_constraints:
         strategy="|".join(REPLAY_STRATEGIES),
     params:
-        missing=missing_inputs,
         figure="score_matrix",
+        score_limit=SCORE_LIMIT_DEG,
         title="{strategy}, M = {M} episodes",
         stream=list(CONFIG.objects),
         code=CODE["figures"],
@@ -196,8 +231,8 @@ rule figure_scores_baseline:
     wildcard_constraints:
         strategy="|".join(BASELINE_STRATEGIES),
     params:
-        missing=missing_inputs,
         figure="score_matrix",
+        score_limit=SCORE_LIMIT_DEG,
         title="{strategy}",
         stream=list(CONFIG.objects),
         code=CODE["figures"],
@@ -226,7 +261,6 @@ rule figure_avg_vs_memory:
             subcategory="Memory size",
         ),
     params:
-        missing=missing_inputs,
         figure="avg_vs_memory",
         strategies=list(CONFIG.strategies),
         replay=REPLAY_STRATEGIES,
@@ -251,6 +285,7 @@ rule figure_learning_curves:
     input:
         configured,
         curves=candidates("evaluations"),
+        selection=SELECTED["selection"],
     output:
         report(
             FIGURE["learning_curves"],
@@ -260,7 +295,6 @@ rule figure_learning_curves:
             labels={"object": "{object}"},
         ),
     params:
-        missing=missing_inputs,
         figure="learning_curves",
         seeds=list(CONFIG.expert_seeds),
         code=CODE["figures"],
