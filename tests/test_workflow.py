@@ -174,7 +174,7 @@ def test_readme_front_door_matches_ci() -> None:
 @pytest.mark.parametrize(
     ("target", "message"),
     [
-        ("results/tables/cpd_M7.csv", "M '7' is not in the config's memory_sizes (100)"),
+        ("results/tables/cpd_M7.csv", "M '7' is not in the config's memory_sizes (10, 100, 1000)"),
         (
             "results/experts/sphere/seed0/meta.json",
             "object 'sphere' is not in the config's objects",
