@@ -32,8 +32,11 @@ include: "workflow/rules/recordings.smk"
 include: "workflow/rules/manifest.smk"
 
 
-for stale in set_aside_stale(made_from()):
-    logger.warning(f"{stale}: made from inputs that are gone; moved to {stale}.stale to rebuild it")
+# Only the planning Snakemake: a cluster job's own Snakemake would see the
+# outputs of jobs still running as gone.
+if workflow.is_main_process:
+    for stale in set_aside_stale(made_from()):
+        logger.warning(f"{stale}: made from inputs that are gone; moved to {stale}.stale to rebuild it")
 
 
 rule all:
