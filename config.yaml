@@ -1,28 +1,31 @@
 # Default scale: a 2-core laptop, `snakemake -j2 results/tables/cpd_M100.csv` in
-# under 3 hours. Every key is documented (with its default) in
+# about 3 hours. Every key is documented (with its default) in
 # workflow/schemas/config.schema.yaml.
 #
-# Physics opts into the fast preset (substep 0.001 s, 20 solver iterations): 3.1x
-# faster than the reference 0.0004 s, with the open-loop constant-grip scores of
-# every object within 7% of it (benchmarks/env_speed.py). Resets restore a settled
-# snapshot instead of settling each time (reset_mode: snapshot): history-free, half
-# an episode of physics cheaper per reset, not the authors' episode bit for bit. The speed buys PPO
-# steps: 200k per expert; the training reward is scaled by 0.01 so the value loss
-# does not swamp the clipped policy gradient. 500 demonstration episodes per
-# expert (the paper: 1000), so M = 100 is 20% of one demonstration.
+# Physics is the reference physics (the authors' substep 0.0004 s and PyBullet's
+# 50 solver iterations): experts trained at the fast preset (0.001 s, 20
+# iterations) lost up to 84% of their score at the reference physics (the teddy:
+# 248 -> 39 degrees), so they were exploiting the preset (README, "Experts").
+# Resets restore a settled snapshot instead of settling each time (reset_mode:
+# snapshot): history-free and 0.3-0.5 s of physics cheaper per episode; experts
+# are scored at the authors' settling reset as well (scores.csv, tables/experts.csv).
+# The reference physics costs 2.2x the preset per PPO step, so the budget is
+# 100k PPO steps per expert (the preset's cube plateaus from about 100k); the
+# training reward is scaled by 0.01 so the value loss does not swamp the clipped
+# policy gradient. 500 demonstration episodes per expert (the paper: 1000), so
+# M = 100 is 20% of one demonstration.
 
 objects: [cube, rect, bunny, cross, teddy]
 expert_seeds: [0, 1]
 
 physics:
-  bullet_time_step: 0.001
-  solver_iterations: 20
+  bullet_time_step: 0.0004
   reset_mode: snapshot
   init_noise: 0.02
   reward: paper
 
 ppo:
-  total_timesteps: 200000
+  total_timesteps: 100000
   n_envs: 1
   n_steps: 2000
   batch_size: 100

@@ -2,9 +2,10 @@
 
 For every (object, recipe, seed): the deterministic evaluation score (degrees,
 the evaluation episodes of ``evaluate_expert``) at each budget in ``--budgets``
-at the training physics, the wall time to reach it, and the final policy's
-score at the training physics and at the reference physics (substep 0.0004 s,
-PyBullet's 50 solver iterations, the authors' settling reset). Rows are
+at the training physics and at the reference physics (substep 0.0004 s,
+PyBullet's 50 solver iterations, the authors' settling reset), and the wall
+time to reach it. Recipes that train at the reference physics keep the
+snapshot reset during training. Rows are
 appended to ``--out`` as they are measured, so a stopped run keeps what it
 finished.
 
@@ -29,10 +30,13 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
 from cpd.config import Config, PhysicsConfig, load_config
+from cpd.continual import expert_evaluation_seed
 from cpd.evaluate import evaluate_policy
 from cpd.experts import monitored_env, new_model
 
 REFERENCE = {"bullet_time_step": 0.0004, "solver_iterations": None, "reset_mode": "settle"}
+# Training at the reference physics keeps the cheap snapshot reset (history-free too).
+REFERENCE_TRAINING = {**REFERENCE, "reset_mode": "snapshot"}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -48,6 +52,7 @@ class Recipe:
 
 RECIPES: dict[str, Recipe] = {
     "baseline": Recipe(),
+    "ref": Recipe(reference_physics=True),
     "vecnorm": Recipe(normalize=True),
     "vecnorm-ent": Recipe(normalize=True, ppo={"ent_coef": 0.005}),
     "vecnorm-wide": Recipe(normalize=True, net_arch=(256, 256)),
@@ -93,7 +98,7 @@ def run(
     ppo = dataclasses.replace(config.ppo, **recipe.ppo)
     physics = config.physics
     if recipe.reference_physics:
-        physics = dataclasses.replace(physics, **REFERENCE)
+        physics = dataclasses.replace(physics, **REFERENCE_TRAINING)
     reference = dataclasses.replace(config.physics, **REFERENCE)
     scale = 1.0 if recipe.normalize else ppo.reward_scale
     env = DummyVecEnv([functools.partial(monitored_env, name, physics, scale)] * ppo.n_envs)
@@ -101,7 +106,7 @@ def run(
         env = VecNormalize(env, gamma=ppo.gamma)
     model = new_model(env, ppo, seed, use_sde=recipe.use_sde, net_arch=recipe.net_arch)
     normalizer = env if recipe.normalize else None
-    episodes, eval_seed = config.eval.episodes, config.eval.seed
+    episodes, eval_seed = config.eval.episodes, expert_evaluation_seed(config.eval.seed)
     start = time.monotonic()
     eval_s = 0.0
 
@@ -119,7 +124,6 @@ def run(
         nonlocal eval_s
         train_wall = time.monotonic() - start - eval_s
         began = time.monotonic()
-        final = steps == budgets[-1]
         row = {
             "object": name,
             "recipe": recipe_name,
@@ -127,7 +131,7 @@ def run(
             "steps": steps,
             "train_wall_s": round(train_wall, 1),
             "score_train_physics": round(score(physics), 2),
-            "score_reference_physics": round(score(reference), 2) if final else "",
+            "score_reference_physics": round(score(reference), 2),
         }
         eval_s += time.monotonic() - began
         writer(row)

@@ -12,12 +12,15 @@ from __future__ import annotations
 
 import copy
 from collections.abc import Iterable, Iterator, Mapping
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 from pathlib import Path
 from typing import Any, Self
 
 import jsonschema
 import yaml
+
+REFERENCE_TIME_STEP = 0.0004
+"""The authors' PyBullet substep (seconds): with the default solver, the reference physics."""
 
 SCHEMA_PATH = Path(__file__).resolve().parents[1] / "workflow" / "schemas" / "config.schema.yaml"
 
@@ -162,6 +165,17 @@ class PhysicsConfig(_Section):
     reward: str
     solver_iterations: int | None  # None: PyBullet's default
     reset_mode: str  # "settle" (the authors' reset) or "snapshot"
+
+    def reference(self) -> PhysicsConfig:
+        """The authors' physics with this config's noise and reward: substep 0.0004 s,
+        PyBullet's 50 solver iterations, the settling reset.
+
+        Experts are also scored here, so a score earned by exploiting a faster
+        preset shows as a gap between the two.
+        """
+        return replace(
+            self, bullet_time_step=REFERENCE_TIME_STEP, solver_iterations=None, reset_mode="settle"
+        )
 
     def env_kwargs(self) -> dict[str, Any]:
         """Keyword arguments of ``gymnasium.make("cpd/InHandRotation-v0", ...)``."""

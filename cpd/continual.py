@@ -84,8 +84,18 @@ TRAIN_LOG_COLUMNS = (
     "samples_per_s",
     "seconds",
 )
-EXPERT_SCORE_COLUMNS = ("object", "episode", "reset_seed", "return", "score", "length")
-"""Columns of an expert's ``scores.csv``: one row per evaluation episode, score in degrees."""
+EXPERT_SCORE_COLUMNS = (
+    "object",
+    "episode",
+    "reset_seed",
+    "return",
+    "score",
+    "length",
+    "return_reference",
+    "score_reference",
+)
+"""Columns of an expert's ``scores.csv``: one row per evaluation episode, score in degrees;
+``*_reference``: the same episode at the reference physics (:meth:`PhysicsConfig.reference`)."""
 
 # Stream 3 (per-row evaluation seeds) is retired: every row uses the expert stream.
 _STUDENT_STREAM, _STRATEGY_STREAM, _TRAINER_STREAM, _EXPERT_STREAM = 0, 1, 2, 4
@@ -523,10 +533,23 @@ def evaluate_expert(
 
 
 def write_expert_scores(
-    path: str | os.PathLike[str], object_name: str, stats: EpisodeStats, seed: int
+    path: str | os.PathLike[str],
+    object_name: str,
+    stats: EpisodeStats,
+    reference: EpisodeStats,
+    seed: int,
 ) -> None:
-    """Per-episode expert results as CSV (``EXPERT_SCORE_COLUMNS``), written atomically."""
-    reset_seeds = episode_seeds(seed, int(stats.scores.shape[0]))
+    """Per-episode expert results as CSV (``EXPERT_SCORE_COLUMNS``), written atomically.
+
+    ``stats`` at the config's physics, ``reference`` the same reset seeds at the
+    reference physics.
+    """
+    n_episodes = int(stats.scores.shape[0])
+    if reference.scores.shape[0] != n_episodes:
+        raise ValueError(
+            f"{object_name}: {reference.scores.shape[0]} reference episodes, {n_episodes} others"
+        )
+    reset_seeds = episode_seeds(seed, n_episodes)
     rows = [
         {
             "object": object_name,
@@ -535,16 +558,18 @@ def write_expert_scores(
             "return": _format_score(stats.returns[k]),
             "score": _format_score(stats.scores[k]),
             "length": int(stats.lengths[k]),
+            "return_reference": _format_score(reference.returns[k]),
+            "score_reference": _format_score(reference.scores[k]),
         }
-        for k in range(stats.scores.shape[0])
+        for k in range(n_episodes)
     ]
     _write_rows(Path(path), EXPERT_SCORE_COLUMNS, rows)
 
 
-def read_expert_score(path: str | os.PathLike[str]) -> float:
-    """Mean score (degrees) in an expert's ``scores.csv``."""
+def read_expert_score(path: str | os.PathLike[str], column: str = "score") -> float:
+    """Mean of ``column`` (``score`` or ``score_reference``, degrees) in a ``scores.csv``."""
     with open(path, newline="") as handle:
-        scores = [float(row["score"]) for row in csv.DictReader(handle)]
+        scores = [float(row[column]) for row in csv.DictReader(handle)]
     if not scores:
         raise ValueError(f"{path}: no evaluation episode")
     return float(np.mean(scores))
@@ -562,7 +587,7 @@ def read_score_runs(
 
 
 def read_expert_scores(
-    stream: Sequence[str], paths: Sequence[str | os.PathLike[str]]
+    stream: Sequence[str], paths: Sequence[str | os.PathLike[str]], column: str = "score"
 ) -> dict[str, float]:
     """The experts' mean scores (degrees) by object; ``paths`` in stream order."""
-    return {name: read_expert_score(path) for name, path in zip(stream, paths, strict=True)}
+    return {name: read_expert_score(path, column) for name, path in zip(stream, paths, strict=True)}

@@ -42,9 +42,13 @@ def our_cells(
     cpd_long: Mapping[int, str | os.PathLike[str]],
     loss_long: str | os.PathLike[str],
     baselines_long: str | os.PathLike[str],
-    expert_scores: Mapping[str, float],
+    expert_scores: Mapping[str, Mapping[str, float]],
 ) -> pd.DataFrame:
-    """Every cell the workflow produced, keyed like :func:`load_paper`."""
+    """Every cell the workflow produced, keyed like :func:`load_paper`.
+
+    ``expert_scores`` maps a key of the experts table (``Expert`` at the
+    config's physics, ``Expert, reference physics``) to the scores by object.
+    """
     parts = [
         _long(loss_long, "loss", loss="key"),
         _long(baselines_long, "baselines", strategy="key"),
@@ -53,20 +57,23 @@ def our_cells(
         cells = _long(path, "cpd", strategy="key")
         cells["memory_size"] = str(memory_size)
         parts.append(cells)
-    experts = pd.DataFrame(
-        {
-            "table": "experts",
-            "key": "Expert",
-            "memory_size": "",
-            "experience": "",
-            "object": list(expert_scores),
-            "ours": list(expert_scores.values()),
-            "ci_low": np.nan,
-            "ci_high": np.nan,
-            "n_runs": 1,
-        }
-    )
-    return pd.concat([*parts, experts], ignore_index=True)
+    for key, scores in expert_scores.items():
+        parts.append(
+            pd.DataFrame(
+                {
+                    "table": "experts",
+                    "key": key,
+                    "memory_size": "",
+                    "experience": "",
+                    "object": list(scores),
+                    "ours": list(scores.values()),
+                    "ci_low": np.nan,
+                    "ci_high": np.nan,
+                    "n_runs": 1,
+                }
+            )
+        )
+    return pd.concat(parts, ignore_index=True)
 
 
 def compare(paper: pd.DataFrame, ours: pd.DataFrame) -> pd.DataFrame:

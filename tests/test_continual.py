@@ -14,6 +14,7 @@ import yaml
 from conftest import REPO, snakemake, tiny_config
 from stable_baselines3 import PPO
 
+from cpd.config import PhysicsConfig
 from cpd.continual import (
     RunSeeds,
     ScoreMatrix,
@@ -232,11 +233,34 @@ def test_expert_scores(tmp_path: Path) -> None:
     model_path = save_student(model, tmp_path / "expert.zip")
     seed = expert_evaluation_seed(EVAL.seed)
     stats = evaluate_expert(model_path, "cube", 2, seed, PHYSICS)
-    write_expert_scores(tmp_path / "scores.csv", "cube", stats, seed)
+    reference = evaluate_expert(model_path, "cube", 2, seed, PHYSICS.reference())
+    write_expert_scores(tmp_path / "scores.csv", "cube", stats, reference, seed)
     lines = (tmp_path / "scores.csv").read_text().splitlines()
-    assert lines[0] == "object,episode,reset_seed,return,score,length"
+    assert lines[0] == (
+        "object,episode,reset_seed,return,score,length,return_reference,score_reference"
+    )
     assert len(lines) == 3
     assert read_expert_score(tmp_path / "scores.csv") == pytest.approx(stats.mean_score)
+    assert read_expert_score(tmp_path / "scores.csv", "score_reference") == pytest.approx(
+        reference.mean_score
+    )
+
+
+def test_reference_physics_is_the_authors_whatever_the_preset() -> None:
+    fast = PhysicsConfig.from_dict(
+        {
+            "bullet_time_step": 0.001,
+            "solver_iterations": 20,
+            "reset_mode": "snapshot",
+            "init_noise": 0.02,
+            "reward": "paper",
+        }
+    )
+    reference = fast.reference()
+    assert (reference.bullet_time_step, reference.solver_iterations) == (0.0004, None)
+    assert reference.reset_mode == "settle"
+    assert (reference.init_noise, reference.reward) == (0.02, "paper")
+    assert reference.reference() == reference
 
 
 def _includes_cpd_rules() -> bool:

@@ -17,7 +17,7 @@ STREAM = ["cube", "rect", "bunny", "cross", "teddy"]
 def test_paper_data_holds_every_table() -> None:
     paper = load_paper()
     counts = paper.groupby("table").size().to_dict()
-    assert counts == {"loss": 18, "baselines": 60, "cpd": 108, "experts": 5}
+    assert counts == {"loss": 18, "baselines": 60, "cpd": 108, "experts": 10}
     avg = paper[(paper.table == "cpd") & (paper.experience == "Avg")]
     row = avg[avg.memory_size == "100"].set_index("key")["paper"]
     assert row.to_dict() == {
@@ -62,7 +62,13 @@ def _tables(tmp_path: Path, naive_old: float, replay_old: dict[str, float]) -> p
         write_csv(cpd_table_long(scores, STREAM), tmp_path / f"cpd_M{m}_long.csv")
         paths[m] = tmp_path / f"cpd_M{m}_long.csv"
     experts = dict(zip(STREAM, [190.0, 130.0, 120.0, 150.0, 110.0], strict=True))
-    ours = our_cells(paths, tmp_path / "loss_long.csv", tmp_path / "baselines_long.csv", experts)
+    reference = {name: score / 2 for name, score in experts.items()}
+    ours = our_cells(
+        paths,
+        tmp_path / "loss_long.csv",
+        tmp_path / "baselines_long.csv",
+        {"Expert": experts, "Expert, reference physics": reference},
+    )
     return compare(load_paper(), ours)
 
 
@@ -75,6 +81,10 @@ def test_comparison_places_our_cells_beside_the_paper(tmp_path: Path) -> None:
     assert set(comparison.table) == {"loss", "baselines", "cpd", "experts"}
     assert not (comparison.memory_size == "1000").any()  # not produced, not compared
     assert "| kl |" in comparison_markdown(comparison)
+    experts = comparison[comparison.table == "experts"].set_index(["key", "object"])
+    assert experts.loc[("Expert", "cube")].ours == 190
+    assert experts.loc[("Expert, reference physics", "cube")].ours == 95
+    assert experts.loc[("Expert, reference physics", "cube")].ratio == 95 / 192
 
 
 def test_findings_verdicts_follow_the_numbers(tmp_path: Path) -> None:

@@ -99,6 +99,14 @@ def test_smoke_builds_every_result_with_provenance(smoke_tree: Path) -> None:
     assert table[0].split(",") == ["experience", *config["strategies"]]
     assert [row.split(",")[0] for row in table[1:]] == [*config["objects"], "Avg"]
 
+    experts = (results / "tables" / "experts.csv").read_text().splitlines()
+    assert experts[0].startswith("object,seed,steps,score,score_std,score_reference,")
+    assert [row.split(",")[0] for row in experts[1:]] == config["objects"]
+    comparison = (results / "tables" / "paper_comparison.md").read_text()
+    assert "| Expert, reference physics |" in comparison
+    assert "## Table III" in comparison
+    assert "Naive forgets catastrophically" in (results / "findings.md").read_text()
+
     manifest = json.loads((results / "manifest.json").read_text())["files"]
     made = [
         p

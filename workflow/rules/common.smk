@@ -51,6 +51,7 @@ STAGE_MODULES = {
     "figures": ["continual.py", "tables.py", "figures.py", "provenance.py"],
     "unseen": ["sim", "evaluate.py", "inputs.py", "generalisation.py", "tables.py", "html.py"],
     "paper": ["continual.py", "paper.py", "findings.py", "html.py", "data/paper_results.csv"],
+    "experts_table": ["expert_table.py", "paper.py", "tables.py", "html.py", "provenance.py", "data/paper_results.csv"],
 }
 CODE = {stage: code_hash(modules) for stage, modules in STAGE_MODULES.items()}
 
@@ -182,6 +183,12 @@ LOSS_TABLE = {
     "html": result("tables/loss.html"),
     "provenance": result("tables/loss.json"),
 }
+EXPERTS_TABLE = {
+    "table": result("tables/experts.csv"),
+    "markdown": result("tables/experts.md"),
+    "html": result("tables/experts.html"),
+    "provenance": result("tables/experts.json"),
+}
 BASELINES_TABLE = {
     "table": result("tables/baselines.csv"),
     "markdown": result("tables/baselines.md"),
@@ -226,6 +233,15 @@ def score_runs(strategy, memory_size=None, loss=None):
 
 def expert_scores():
     return expand(EXPERT_SCORES["scores"], object=CONFIG.objects)
+
+
+def experts_table_inputs():
+    """Per object (stream order): selection, scores, and every seed's meta.json."""
+    return {
+        "selections": expand(SELECTED["selection"], object=CONFIG.objects),
+        "scores": expert_scores(),
+        "metas": expand(EXPERT["meta"], object=CONFIG.objects, seed=CONFIG.expert_seeds),
+    }
 
 
 def distill_params(wildcards):
@@ -284,6 +300,7 @@ def cpd_results():
         *expand(list(CPD_TABLE.values()), M=CONFIG.memory_sizes),
         *LOSS_TABLE.values(),
         *BASELINES_TABLE.values(),
+        *EXPERTS_TABLE.values(),
         *PAPER_COMPARISON.values(),
         *(UNSEEN_TABLE.values() if CONFIG.unseen_objects else []),
         *expand(FIGURE["scores_replay"], strategy=replay, M=CONFIG.memory_sizes),

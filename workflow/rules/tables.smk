@@ -113,6 +113,38 @@ rule table_baselines:
         "../scripts/table_baselines.py"
 
 
+rule table_experts:
+    input:
+        configured,
+        **experts_table_inputs(),
+    output:
+        table=EXPERTS_TABLE["table"],
+        html=report(
+            EXPERTS_TABLE["html"],
+            caption="../report/table_experts.rst",
+            category="Tables",
+            subcategory="Experts",
+            labels={"table": "experts"},
+        ),
+        markdown=EXPERTS_TABLE["markdown"],
+        provenance=EXPERTS_TABLE["provenance"],
+    params:
+        stream=list(CONFIG.objects),
+        seeds=list(CONFIG.expert_seeds),
+        code=CODE["experts_table"],
+    log:
+        log_path("table_experts", "experts"),
+    benchmark:
+        benchmark_path("table_experts", "experts")
+    threads: 1
+    resources:
+        mem_mb=1000,
+    conda:
+        "../envs/cpd.yaml"
+    script:
+        "../scripts/table_experts.py"
+
+
 rule paper_comparison:
     input:
         configured,

@@ -1,4 +1,5 @@
-"""Evaluate an object's selected expert as students are; see cpd.continual.evaluate_expert."""
+"""Evaluate an object's selected expert as students are, and at the reference physics;
+see cpd.continual.evaluate_expert."""
 
 import json
 from pathlib import Path
@@ -20,7 +21,14 @@ def compute() -> None:
     physics = PhysicsConfig.from_dict(snakemake.params.physics)
     seed = expert_evaluation_seed(eval_config.seed)
     stats = evaluate_expert(snakemake.input.model, object_name, eval_config.episodes, seed, physics)
-    write_expert_scores(snakemake.output.scores, object_name, stats, seed)
+    reference = physics.reference()
+    if reference == physics:
+        reference_stats = stats
+    else:
+        reference_stats = evaluate_expert(
+            snakemake.input.model, object_name, eval_config.episodes, seed, reference
+        )
+    write_expert_scores(snakemake.output.scores, object_name, stats, reference_stats, seed)
     provenance = make_provenance(
         "evaluate_expert",
         {"object": object_name, "eval": snakemake.params.eval, "physics": snakemake.params.physics},
@@ -34,6 +42,7 @@ def compute() -> None:
         {
             "expert_seed": selection["seed"],
             "summary": stats.summary(),
+            "reference_summary": reference_stats.summary(),
             "provenance": provenance.to_dict(),
         },
     )

@@ -14,7 +14,12 @@ ours = our_cells(
     {m: snakemake.input[f"cpd_M{m}"] for m in snakemake.params.memory_sizes},
     snakemake.input.loss,
     snakemake.input.baselines,
-    read_expert_scores(stream, snakemake.input.experts),
+    {
+        "Expert": read_expert_scores(stream, snakemake.input.experts),
+        "Expert, reference physics": read_expert_scores(
+            stream, snakemake.input.experts, "score_reference"
+        ),
+    },
 )
 comparison = compare(load_paper(), ours)
 write_csv(comparison, snakemake.output.table)
@@ -23,7 +28,9 @@ with atomic_path(snakemake.output.markdown) as tmp:
 note = (
     f"Stream {', '.join(stream)}; memory sizes {snakemake.params.memory_sizes}. "
     "Ours: mean over runs with a 95% bootstrap interval. Table I is built from Joint "
-    "training (one experience with every demonstration), see DESIGN.md."
+    "training (one experience with every demonstration), see DESIGN.md. Experts are scored "
+    "at the config's physics and at the reference physics (substep 0.0004 s, 50 solver "
+    "iterations, settling reset): the paper's experts are at the latter."
 )
 with atomic_path(snakemake.output.findings) as tmp:
     tmp.write_text(findings_markdown(check_findings(comparison, stream), note), encoding="utf-8")

@@ -77,6 +77,9 @@ set-resources:
   table_baselines:
     runtime: 5
     mem_mb: 1000
+  table_experts:
+    runtime: 5
+    mem_mb: 1000
   paper_comparison:
     runtime: 5
     mem_mb: 1000
@@ -111,6 +114,7 @@ groups:
   table_cpd: summary
   table_loss: summary
   table_baselines: summary
+  table_experts: summary
   paper_comparison: summary
   figure_scores_replay: summary
   figure_scores_baseline: summary

@@ -1,0 +1,82 @@
+"""The experts at a glance: scores at both physics beside the paper's, and their cost.
+
+One row per object: the selected seed, its evaluation score at the config's
+physics and at the reference physics (the paper's experts are at the latter),
+the paper's score, and the training wall time of every candidate seed, so a
+user can tell weak teachers from a continual-learning effect and see what the
+experts cost.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+from collections.abc import Mapping, Sequence
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+
+@dataclass(frozen=True)
+class ExpertRow:
+    """One object's selected expert; scores in degrees (mean and std over episodes)."""
+
+    object: str
+    seed: int
+    steps: int
+    score: float
+    score_std: float
+    score_reference: float
+    score_reference_std: float
+    paper: float
+    reference_over_paper: float
+    wall_min: float  # the selected seed's training, minutes (its last attempt)
+    wall_min_all_seeds: float
+
+
+def expert_row(
+    object_name: str,
+    selection: str | os.PathLike[str],
+    scores: str | os.PathLike[str],
+    metas: Sequence[str | os.PathLike[str]],
+    paper: float,
+) -> ExpertRow:
+    """Read one object's ``selected.json``, ``scores.csv`` and every seed's ``meta.json``."""
+    chosen = json.loads(Path(selection).read_text())["seed"]
+    with open(scores, newline="") as handle:
+        rows = list(csv.DictReader(handle))
+    if not rows:
+        raise ValueError(f"{scores}: no evaluation episode")
+    train = np.array([float(r["score"]) for r in rows])
+    reference = np.array([float(r["score_reference"]) for r in rows])
+    results = [json.loads(Path(path).read_text())["result"] for path in metas]
+    by_seed = {int(r["seed"]): r for r in results}
+    if chosen not in by_seed:
+        raise ValueError(f"{object_name}: selected seed {chosen} has no meta.json among {metas}")
+    return ExpertRow(
+        object=object_name,
+        seed=chosen,
+        steps=int(by_seed[chosen]["total_timesteps"]),
+        score=float(train.mean()),
+        score_std=float(train.std()),
+        score_reference=float(reference.mean()),
+        score_reference_std=float(reference.std()),
+        paper=paper,
+        reference_over_paper=float(reference.mean() / paper) if paper else float("nan"),
+        wall_min=float(by_seed[chosen]["wall_s"]) / 60,
+        wall_min_all_seeds=sum(float(r["wall_s"]) for r in results) / 60,
+    )
+
+
+def experts_table(rows: Sequence[ExpertRow]) -> pd.DataFrame:
+    """The rows as a table, in the order given (the stream's)."""
+    return pd.DataFrame([asdict(row) for row in rows])
+
+
+def paper_expert_scores(paper: pd.DataFrame) -> Mapping[str, float]:
+    """The paper's expert score by object, from :func:`cpd.paper.load_paper`'s frame."""
+    experts = paper[(paper["table"] == "experts") & (paper["key"] == "Expert")]
+    return dict(zip(experts["object"], experts["paper"], strict=True))

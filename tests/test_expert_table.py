@@ -1,0 +1,54 @@
+"""The experts table: both physics, the paper, and training time, from real files."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cpd.continual import write_expert_scores
+from cpd.evaluate import EpisodeStats
+from cpd.expert_table import expert_row, experts_table, paper_expert_scores
+from cpd.paper import load_paper
+
+
+def _stats(scores: list[float]) -> EpisodeStats:
+    n = len(scores)
+    return EpisodeStats(np.zeros(n), np.asarray(scores), np.full(n, 100))
+
+
+def test_row_reads_selection_both_physics_and_every_seeds_time(tmp_path: Path) -> None:
+    (tmp_path / "selected.json").write_text(json.dumps({"seed": 1}))
+    write_expert_scores(
+        tmp_path / "scores.csv", "cube", _stats([100.0, 140.0]), _stats([60.0, 80.0]), seed=0
+    )
+    metas = []
+    for seed, wall in ((0, 600.0), (1, 1200.0)):
+        path = tmp_path / f"meta{seed}.json"
+        path.write_text(
+            json.dumps({"result": {"seed": seed, "total_timesteps": 2000, "wall_s": wall}})
+        )
+        metas.append(path)
+    row = expert_row("cube", tmp_path / "selected.json", tmp_path / "scores.csv", metas, 192.0)
+    assert (row.seed, row.steps) == (1, 2000)
+    assert (row.score, row.score_std) == (120.0, 20.0)
+    assert (row.score_reference, row.score_reference_std) == (70.0, 10.0)
+    assert row.reference_over_paper == pytest.approx(70 / 192)
+    assert (row.wall_min, row.wall_min_all_seeds) == (20.0, 30.0)
+    assert list(experts_table([row])["object"]) == ["cube"]
+
+    (tmp_path / "selected.json").write_text(json.dumps({"seed": 7}))
+    with pytest.raises(ValueError, match="selected seed 7"):
+        expert_row("cube", tmp_path / "selected.json", tmp_path / "scores.csv", metas, 192.0)
+
+
+def test_paper_expert_scores_are_the_papers() -> None:
+    assert paper_expert_scores(load_paper()) == {
+        "cube": 192,
+        "rect": 129,
+        "cross": 158,
+        "bunny": 117,
+        "teddy": 105,
+    }

@@ -1,0 +1,35 @@
+"""The selected experts at both physics beside the paper's, with their training time;
+see cpd.expert_table."""
+
+from cpd.expert_table import expert_row, experts_table, paper_expert_scores
+from cpd.html import write_html
+from cpd.paper import load_paper
+from cpd.provenance import log_to, write_table_provenance
+from cpd.tables import write_csv, write_markdown
+
+log_to(snakemake.log[0])
+stream = snakemake.params.stream
+seeds = len(snakemake.params.seeds)
+paper = paper_expert_scores(load_paper())
+rows = [
+    expert_row(
+        name,
+        snakemake.input.selections[k],
+        snakemake.input.scores[k],
+        snakemake.input.metas[k * seeds : (k + 1) * seeds],
+        paper[name],
+    )
+    for k, name in enumerate(stream)
+]
+table = experts_table(rows)
+output = snakemake.output
+write_csv(table, output.table)
+write_markdown(table, output.markdown)
+write_table_provenance(
+    output.provenance,
+    "table_experts",
+    {"stream": stream, "seeds": snakemake.params.seeds},
+    snakemake.params.code,
+    list(snakemake.input),
+)
+write_html(output.markdown, output.html, "Experts: both physics, the paper, training time")
