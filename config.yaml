@@ -10,13 +10,14 @@
 # snapshot): history-free and 0.3-0.5 s of physics cheaper per episode; experts
 # are scored at the authors' settling reset as well (scores.csv, tables/experts.csv).
 # The reference physics costs 2.2x the preset per PPO step, so the budget is
-# 100k PPO steps per expert (the preset's cube plateaus from about 100k); the
+# 100k PPO steps per expert (the preset's cube plateaus from about 100k) and
+# one seed per object, so that cpd_M100 stays within about 3 hours; the
 # training reward is scaled by 0.01 so the value loss does not swamp the clipped
 # policy gradient. 500 demonstration episodes per expert (the paper: 1000), so
 # M = 100 is 20% of one demonstration.
 
 objects: [cube, rect, bunny, cross, teddy]
-expert_seeds: [0, 1]
+expert_seeds: [0]
 
 physics:
   bullet_time_step: 0.0004

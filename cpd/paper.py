@@ -104,12 +104,15 @@ def comparison_markdown(comparison: pd.DataFrame) -> str:
         lines.append("|---|---|---|---|---|---|---|")
         for cell in cells.itertuples():
             interval = (
-                f" [{cell.ci_low:.0f}, {cell.ci_high:.0f}]" if np.isfinite(cell.ci_low) else ""
+                f" [{round(cell.ci_low)}, {round(cell.ci_high)}]"
+                if np.isfinite(cell.ci_low)
+                else ""
             )
-            ratio = f"{cell.ratio:.2f}" if np.isfinite(cell.ratio) else "n/a"
+            ratio = f"{cell.ratio:.2f}".replace("-0.00", "0.00")
+            ratio = ratio if np.isfinite(cell.ratio) else "n/a"
             lines.append(
                 f"| {cell.key} | {cell.memory_size} | {cell.experience} | {cell.object} "
-                f"| {cell.ours:.0f}{interval} | {cell.paper:.0f} | {ratio} |"
+                f"| {round(cell.ours)}{interval} | {round(cell.paper)} | {ratio} |"
             )
         sections.append("\n".join(lines))
     return "# Our results beside the paper's\n\n" + "\n\n".join(sections) + "\n"
