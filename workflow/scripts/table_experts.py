@@ -30,6 +30,6 @@ write_table_provenance(
     "table_experts",
     {"stream": stream, "seeds": snakemake.params.seeds},
     snakemake.params.code,
-    list(snakemake.input),
+    [path for path in snakemake.input if path],
 )
 write_html(output.markdown, output.html, "Experts: both physics, the paper, training time")
