@@ -34,10 +34,6 @@ from cpd.continual import expert_evaluation_seed
 from cpd.evaluate import evaluate_policy
 from cpd.experts import monitored_env, new_model
 
-REFERENCE = {"bullet_time_step": 0.0004, "solver_iterations": None, "reset_mode": "settle"}
-# Training at the reference physics keeps the cheap snapshot reset (history-free too).
-REFERENCE_TRAINING = {**REFERENCE, "reset_mode": "snapshot"}
-
 
 @dataclasses.dataclass(frozen=True)
 class Recipe:
@@ -96,10 +92,11 @@ def run(
 ) -> None:
     recipe = RECIPES[recipe_name]
     ppo = dataclasses.replace(config.ppo, **recipe.ppo)
+    reference = config.physics.reference()
     physics = config.physics
     if recipe.reference_physics:
-        physics = dataclasses.replace(physics, **REFERENCE_TRAINING)
-    reference = dataclasses.replace(config.physics, **REFERENCE)
+        # Training at the reference physics keeps the cheap snapshot reset (history-free too).
+        physics = dataclasses.replace(reference, reset_mode="snapshot")
     scale = 1.0 if recipe.normalize else ppo.reward_scale
     env = DummyVecEnv([functools.partial(monitored_env, name, physics, scale)] * ppo.n_envs)
     if recipe.normalize:
