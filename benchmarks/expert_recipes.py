@@ -7,7 +7,9 @@ PyBullet's 50 solver iterations, the authors' settling reset), and the wall
 time to reach it. Recipes that train at the reference physics keep the
 snapshot reset during training. Rows are
 appended to ``--out`` as they are measured, so a stopped run keeps what it
-finished.
+finished. ``--save-models DIR`` also keeps the policy of every budget
+(``{object}-{recipe}-seed{seed}-{steps}.zip``, with ``...-vecnormalize.pkl`` for
+normalising recipes) to record or score it later.
 
     python benchmarks/expert_recipes.py --objects cube --recipes baseline vecnorm \\
         --seeds 0 --budgets 50000 100000 200000 --out recipes.csv
@@ -88,7 +90,13 @@ class _AtBudgets(BaseCallback):
 
 
 def run(
-    name: str, recipe_name: str, seed: int, config: Config, budgets: list[int], writer: Any
+    name: str,
+    recipe_name: str,
+    seed: int,
+    config: Config,
+    budgets: list[int],
+    writer: Any,
+    save_dir: Path | None = None,
 ) -> None:
     recipe = RECIPES[recipe_name]
     ppo = dataclasses.replace(config.ppo, **recipe.ppo)
@@ -130,6 +138,11 @@ def run(
             "score_train_physics": round(score(physics), 2),
             "score_reference_physics": round(score(reference), 2),
         }
+        if save_dir is not None:
+            stem = save_dir / f"{name}-{recipe_name}-seed{seed}-{steps}"
+            model.save(stem.with_suffix(".zip"))
+            if normalizer is not None:
+                normalizer.save(f"{stem}-vecnormalize.pkl")
         eval_s += time.monotonic() - began
         writer(row)
 
@@ -145,8 +158,11 @@ def main() -> None:
     parser.add_argument("--seeds", nargs="+", type=int, default=[0])
     parser.add_argument("--budgets", nargs="+", type=int, default=[50_000, 100_000, 200_000])
     parser.add_argument("--out", type=Path, default=Path("expert_recipes.csv"))
+    parser.add_argument("--save-models", type=Path, default=None, metavar="DIR")
     args = parser.parse_args()
     torch.set_num_threads(1)
+    if args.save_models is not None:
+        args.save_models.mkdir(parents=True, exist_ok=True)
     config = Config.from_dict(load_config(args.config))
     fields = [
         "object",
@@ -171,7 +187,7 @@ def main() -> None:
         for name in args.objects:
             for recipe in args.recipes:
                 for seed in args.seeds:
-                    run(name, recipe, seed, config, sorted(args.budgets), write)
+                    run(name, recipe, seed, config, sorted(args.budgets), write, args.save_models)
 
 
 if __name__ == "__main__":
