@@ -8,7 +8,9 @@ object's state alone. Every policy is evaluated as the tables' rows are
 
 from __future__ import annotations
 
+import logging
 import os
+import time
 from collections.abc import Mapping, Sequence
 
 import numpy as np
@@ -19,6 +21,7 @@ from cpd.evaluate import evaluate_policy
 from cpd.inputs import load_model
 
 COLUMNS = ["policy", "object", "mean", "std", "n_models"]
+logger = logging.getLogger(__name__)
 
 
 def score_unseen(
@@ -34,7 +37,8 @@ def score_unseen(
     files; each is scored on every unseen object on ``episodes`` episodes.
     """
     records = []
-    for label, paths in policies.items():
+    start = time.monotonic()
+    for done, (label, paths) in enumerate(policies.items(), start=1):
         models = [load_model(path, producer="distill or select_expert") for path in paths]
         for name in objects:
             means = [
@@ -50,4 +54,13 @@ def score_unseen(
                     "n_models": len(means),
                 }
             )
+        elapsed = time.monotonic() - start
+        logger.info(
+            "policy %d/%d %s done; elapsed %.0f s, ETA %.0f s",
+            done,
+            len(policies),
+            label,
+            elapsed,
+            elapsed / done * (len(policies) - done),
+        )
     return pd.DataFrame.from_records(records, columns=COLUMNS)

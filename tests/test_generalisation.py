@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import logging
 from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
+import pytest
 from conftest import tiny_config
 
 import cpd.sim
@@ -23,7 +25,9 @@ def test_unseen_objects_have_an_all_zero_one_hot() -> None:
         env.close()
 
 
-def test_every_policy_is_scored_on_every_unseen_object(tmp_path: Path) -> None:
+def test_every_policy_is_scored_on_every_unseen_object(
+    tmp_path: Path, caplog: pytest.LogCaptureFixture
+) -> None:
     env = gym.make(cpd.sim.ENV_ID, object="cube")
     paths = []
     for seed in (0, 1):
@@ -34,7 +38,16 @@ def test_every_policy_is_scored_on_every_unseen_object(tmp_path: Path) -> None:
     physics = tiny_config(
         physics={"bullet_time_step": 0.001, "solver_iterations": 10, "reset_mode": "snapshot"}
     ).physics
-    table = score_unseen({"Naive": paths, "expert-cube": paths[:1]}, ["cylinder"], physics, 1, 0)
+    with caplog.at_level(logging.INFO, logger="cpd.generalisation"):
+        table = score_unseen(
+            {"Naive": paths, "expert-cube": paths[:1]}, ["cylinder"], physics, 1, 0
+        )
+    progress = [r.getMessage() for r in caplog.records if r.name == "cpd.generalisation"]
+    assert [m.split(";")[0] for m in progress] == [
+        "policy 1/2 Naive done",
+        "policy 2/2 expert-cube done",
+    ]
+    assert "ETA 0 s" in progress[-1]
     assert list(table.columns) == COLUMNS
     assert table["policy"].tolist() == ["Naive", "expert-cube"]
     assert table["n_models"].tolist() == [2, 1]
