@@ -27,7 +27,7 @@ from pathlib import Path
 from typing import Any
 
 import torch
-from stable_baselines3 import PPO
+from stable_baselines3 import PPO, SAC
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
@@ -45,7 +45,9 @@ class Recipe:
     normalize: bool = False  # VecNormalize observations and rewards (no reward scale)
     net_arch: tuple[int, ...] | None = None
     use_sde: bool = False
+    sde_sample_freq: int = -1  # gSDE: resample the exploration matrix every n steps
     reference_physics: bool = False  # train at the reference physics, not the config's
+    sac: bool = False  # SAC (tanh-squashed Gaussian) instead of PPO; ``ppo`` is ignored
 
 
 RECIPES: dict[str, Recipe] = {
@@ -57,13 +59,42 @@ RECIPES: dict[str, Recipe] = {
     "vecnorm-sde": Recipe(normalize=True, use_sde=True),
     "vecnorm-lowlr": Recipe(normalize=True, ppo={"learning_rate": 3e-4, "batch_size": 200}),
     "vecnorm-ref": Recipe(normalize=True, reference_physics=True),
+    # gSDE as rl-zoo's PyBullet PPO: exploration noise that persists for 4 steps,
+    # which the torque ramp (8 actions from -65 to 65) does not average away.
+    "sde": Recipe(use_sde=True, sde_sample_freq=4, ppo={"log_std_init": -2.0}),
+    "logstd-1": Recipe(ppo={"log_std_init": -1.0}),
+    "ent": Recipe(ppo={"ent_coef": 0.001}),
+    "wide": Recipe(net_arch=(256, 256)),
+    "lowlr": Recipe(ppo={"learning_rate": 3e-4}),
+    "sac": Recipe(sac=True),
 }
+
+
+def new_sac(env: DummyVecEnv, gamma: float, seed: int) -> SAC:
+    """SAC with rl-zoo's PyBullet settings (gSDE, 400-300 networks), sized for 100k steps."""
+    return SAC(
+        "MlpPolicy",
+        env,
+        learning_rate=7.3e-4,
+        buffer_size=300_000,
+        batch_size=256,
+        gamma=gamma,
+        tau=0.02,
+        train_freq=8,
+        gradient_steps=8,
+        learning_starts=10_000,
+        use_sde=True,
+        policy_kwargs={"log_std_init": -3.0, "net_arch": [400, 300]},
+        seed=seed,
+        device="cpu",
+        verbose=0,
+    )
 
 
 class NormalizedPolicy:
     """An SB3 model acting on observations normalised with frozen VecNormalize statistics."""
 
-    def __init__(self, model: PPO, normalizer: VecNormalize | None) -> None:
+    def __init__(self, model: PPO | SAC, normalizer: VecNormalize | None) -> None:
         self.model = model
         self.normalizer = normalizer
 
@@ -109,7 +140,13 @@ def run(
     env = DummyVecEnv([functools.partial(monitored_env, name, physics, scale)] * ppo.n_envs)
     if recipe.normalize:
         env = VecNormalize(env, gamma=ppo.gamma)
-    model = new_model(env, ppo, seed, use_sde=recipe.use_sde, net_arch=recipe.net_arch)
+    if recipe.sac:
+        model = new_sac(env, ppo.gamma, seed)
+    else:
+        model = new_model(env, ppo, seed, use_sde=recipe.use_sde, net_arch=recipe.net_arch)
+        # PPO reads it only while collecting rollouts; set here so that cpd.experts
+        # (whose code hash every expert carries) stays as the pipeline uses it.
+        model.sde_sample_freq = recipe.sde_sample_freq
     normalizer = env if recipe.normalize else None
     episodes, eval_seed = config.eval.episodes, expert_evaluation_seed(config.eval.seed)
     start = time.monotonic()

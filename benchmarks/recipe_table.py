@@ -1,0 +1,55 @@
+"""The ablation table of ``expert_recipes.py``: one markdown row per object and recipe.
+
+Each budget's cell is "training physics / reference physics", the mean over
+the seeds measured (their number in the ``seeds`` column; with two or more,
+the range of the reference-physics scores follows in brackets). The wall
+column is the mean training time to the largest budget, evaluations excluded.
+
+    python benchmarks/recipe_table.py screen_cube.csv screen_cross.csv
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import pandas as pd
+
+
+def cell(scores: pd.DataFrame) -> str:
+    train = scores["score_train_physics"].mean()
+    reference = scores["score_reference_physics"].dropna()
+    if reference.empty:  # older runs scored only the final policy at the reference physics
+        return f"{train:.0f} / -"
+    text = f"{train:.0f} / {reference.mean():.0f}"
+    if len(reference) > 1:
+        text += f" [{reference.min():.0f}, {reference.max():.0f}]"
+    return text
+
+
+def ablation_table(rows: pd.DataFrame) -> str:
+    """Markdown: objects and recipes in the order first measured, budgets as columns."""
+    budgets = sorted(rows["steps"].unique())
+    header = ["object", "recipe", "seeds", *(f"{b // 1000}k" for b in budgets), "wall (min)"]
+    lines = ["| " + " | ".join(header) + " |", "|---|---|---:|" + "---:|" * (len(budgets) + 1)]
+    for (name, recipe), group in rows.groupby(["object", "recipe"], sort=False):
+        cells = [name, recipe, str(group["seed"].nunique())]
+        for budget in budgets:
+            at = group[group["steps"] == budget]
+            cells.append(cell(at) if len(at) else "-")
+        last = group[group["steps"] == group["steps"].max()]
+        cells.append(f"{last['train_wall_s'].mean() / 60:.0f}")
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("csv", nargs="+", type=Path)
+    args = parser.parse_args()
+    rows = pd.concat([pd.read_csv(path) for path in args.csv], ignore_index=True)
+    print(ablation_table(rows))
+
+
+if __name__ == "__main__":
+    main()
