@@ -3,9 +3,12 @@
 Each budget's cell is "training physics / reference physics", the mean over
 the seeds measured (their number in the ``seeds`` column; with two or more,
 the range of the reference-physics scores follows in brackets). The wall
-column is the mean training time to the largest budget, evaluations excluded.
+column is the mean training time to the largest budget the row reached, evaluations
+excluded.
+A file may be named ``PATH:LABEL``, the physics its runs trained at (the CSV
+does not say: it is the ``--config`` of the run).
 
-    python benchmarks/recipe_table.py screen_cube.csv screen_cross.csv
+    python benchmarks/recipe_table.py "screen.csv:fast preset" "ref.csv:reference"
 """
 
 from __future__ import annotations
@@ -30,10 +33,17 @@ def cell(scores: pd.DataFrame) -> str:
 def ablation_table(rows: pd.DataFrame) -> str:
     """Markdown: objects and recipes in the order first measured, budgets as columns."""
     budgets = sorted(rows["steps"].unique())
-    header = ["object", "recipe", "seeds", *(f"{b // 1000}k" for b in budgets), "wall (min)"]
-    lines = ["| " + " | ".join(header) + " |", "|---|---|---:|" + "---:|" * (len(budgets) + 1)]
-    for (name, recipe), group in rows.groupby(["object", "recipe"], sort=False):
-        cells = [name, recipe, str(group["seed"].nunique())]
+    header = [
+        "object",
+        "recipe",
+        "trained at",
+        "seeds",
+        *(f"{b // 1000}k" for b in budgets),
+        "wall (min)",
+    ]
+    lines = ["| " + " | ".join(header) + " |", "|---|---|---|---:|" + "---:|" * (len(budgets) + 1)]
+    for (name, recipe, physics), group in rows.groupby(["object", "recipe", "physics"], sort=False):
+        cells = [name, recipe, physics, str(group["seed"].nunique())]
         for budget in budgets:
             at = group[group["steps"] == budget]
             cells.append(cell(at) if len(at) else "-")
@@ -45,9 +55,13 @@ def ablation_table(rows: pd.DataFrame) -> str:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("csv", nargs="+", type=Path)
+    parser.add_argument("csv", nargs="+", help="PATH or PATH:LABEL")
     args = parser.parse_args()
-    rows = pd.concat([pd.read_csv(path) for path in args.csv], ignore_index=True)
+    frames = []
+    for spec in args.csv:
+        path, _, label = spec.partition(":")
+        frames.append(pd.read_csv(Path(path)).assign(physics=label or "-"))
+    rows = pd.concat(frames, ignore_index=True)
     print(ablation_table(rows))
 
 
