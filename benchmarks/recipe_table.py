@@ -3,9 +3,8 @@
 Each budget's cell is "training physics / reference physics", the mean over
 the seeds measured (their number in the ``seeds`` column; with two or more,
 the range of the reference-physics scores follows in brackets). The wall
-column is the mean training time to the largest budget the row reached, evaluations
-excluded.
-A file may be named ``PATH:LABEL``, the physics its runs trained at (the CSV
+column is the mean training time to the largest budget the row reached,
+evaluations excluded. A file may be named ``PATH:LABEL``, the physics its runs trained at (the CSV
 does not say: it is the ``--config`` of the run).
 
     python benchmarks/recipe_table.py "screen.csv:fast preset" "ref.csv:reference"
