@@ -1,4 +1,4 @@
-"""Expert recipes: PPO variants trained for a fixed budget, scored at both physics.
+"""Expert recipes: PPO variants (and SAC) trained for a fixed budget, scored at both physics.
 
 For every (object, recipe, seed): the deterministic evaluation score (degrees,
 the evaluation episodes of ``evaluate_expert``) at each budget in ``--budgets``
