@@ -316,6 +316,7 @@ def record_rollout(
         reward=reward,
         solver_iterations=solver_iterations,
         reset_mode=reset_mode,
+        visual_shapes=True,
     )
     try:
         policy, model_sha256 = _load_policy(model, env, seed, deterministic)

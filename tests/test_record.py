@@ -214,7 +214,7 @@ def test_failure_mid_episode_keeps_the_previous_file(
 
 def test_link_frames_put_visuals_where_the_collision_shapes_are() -> None:
     """Visual frames (URDF link frame) and collision frames (centre of mass) must agree."""
-    env = gym.make(ENV_ID, object="cube")
+    env = gym.make(ENV_ID, object="cube", visual_shapes=True)
     env.reset(seed=0)
     for _ in range(5):
         env.step(np.full(8, 0.8, dtype=np.float32))

@@ -160,6 +160,25 @@ def test_rollout_does_not_depend_on_earlier_episodes(name: str, reset_mode: str)
     assert fresh_score == again_score
 
 
+@pytest.mark.parametrize("name", ["bunny", "cross"])
+def test_visual_shapes_change_nothing_but_the_visual_shapes(name: str) -> None:
+    """Scenes skip the renderer unless asked (80% of a reset): the same bits either way."""
+    actions = random_actions(30)
+    plain, shown = (
+        make(name, reset_mode="snapshot"),
+        make(name, visual_shapes=True, reset_mode="snapshot"),
+    )
+    for seed in (0, 1):
+        np.testing.assert_array_equal(
+            rollout(plain, actions, seed)[0], rollout(shown, actions, seed)[0]
+        )
+    for env, expected in ((plain, False), (shown, True)):
+        scene = env.unwrapped.scene
+        shapes = p.getVisualShapeData(scene.object_id, physicsClientId=scene.client)
+        assert bool(shapes) is expected
+        env.close()
+
+
 def test_closing_removes_the_scene_files() -> None:
     env = make("teddy", reset_mode="snapshot")
     env.reset(seed=0)

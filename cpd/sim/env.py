@@ -7,7 +7,7 @@ physics settings, reset seed, actions), never on the episodes before it. Two
 reset modes: ``"settle"`` (default) rebuilds the scene and settles it for
 0.5 s, exactly the authors' reset (equal to their code's rollouts to 1e-6 deg,
 tests/fixtures/oracle_rollouts.json); ``"snapshot"`` settles once per
-environment and restores that state into a rebuilt world, ~0.04 s per reset
+environment and restores that state into a rebuilt world, ~0.02 s per reset
 instead of half an episode of physics, at the price of rollouts that leave the
 authors' after a few steps for some objects. The optional start-pose noise is
 applied after the reset, drawn from the reset seed.
@@ -59,7 +59,10 @@ class InHandRotationEnv(gym.Env):
 
     Out-of-range actions are rejected (``ValueError``), not clipped: a policy
     that emits them has a bug worth seeing. Stable-baselines3 clips its own
-    actions to the space before stepping.
+    actions to the space before stepping. ``visual_shapes`` keeps PyBullet's
+    renderer, which gives the bodies their visual shapes
+    (``getVisualShapeData``): only a recording needs them, they cost 80% of a
+    reset and change no dynamics.
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": []}
@@ -72,6 +75,7 @@ class InHandRotationEnv(gym.Env):
         reward: str = "paper",
         solver_iterations: int | None = None,
         reset_mode: str = "settle",
+        visual_shapes: bool = False,
     ) -> None:
         spec = get_object(object)
         if reset_mode not in RESET_MODES:
@@ -89,7 +93,9 @@ class InHandRotationEnv(gym.Env):
             raise ValueError(f"bullet_time_step {bullet_time_step} must divide {ACTION_TIME} s")
         if solver_iterations is not None and solver_iterations < 1:
             raise ValueError(f"solver_iterations must be >= 1, got {solver_iterations}")
-        self.scene = Scene(spec, bullet_time_step, solver_iterations=solver_iterations)
+        self.scene = Scene(
+            spec, bullet_time_step, solver_iterations=solver_iterations, visuals=visual_shapes
+        )
         self.client_id = self.scene.client
         n_joints = len(self.scene.joint_indices)
         self.observation_layout = _observation_layout(n_joints)

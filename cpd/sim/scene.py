@@ -3,13 +3,14 @@
 ``Scene`` owns one PyBullet physics client and every body in it. All PyBullet
 calls name that client, so several scenes can live in one process. The hot
 path (``advance``) does one joint read and one torque write per finger and
-substep, with all per-joint arithmetic vectorised in numpy.
+substep.
 """
 
 from __future__ import annotations
 
 import contextlib
 import glob
+import operator
 import os
 import shutil
 import sys
@@ -127,7 +128,8 @@ class Scene:
     Restoring into the living world would keep the solver's contact manifolds
     and broadphase pair order from whatever ran before, and the dynamics are
     chaotic enough that this changes rollouts (measured: rect 10.98 deg fresh
-    vs 3.81 deg after one random episode).
+    vs 3.81 deg after one random episode). ``visuals`` loads the bodies' visual
+    shapes (``getVisualShapeData``, for recordings); the dynamics are the same.
     """
 
     def __init__(
@@ -136,6 +138,7 @@ class Scene:
         bullet_time_step: float,
         finger: FingerDefinition | None = None,
         solver_iterations: int | None = None,
+        visuals: bool = False,
     ) -> None:
         self.finger = finger or FingerDefinition()
         self.object_spec = obj
@@ -147,6 +150,13 @@ class Scene:
         self._files = _UrdfFiles(texts)
         self._snapshot: str | None = None
         self.client = p.connect(p.DIRECT)
+        # A DIRECT client turns every visual shape (or, lacking one, every
+        # collision shape) into a TinyRenderer mesh at load time: 80% of a
+        # rebuild. Neither takes part in the dynamics (same bits without them).
+        self._load_flags = 0
+        if not visuals:
+            p.configureDebugVisualizer(p.COV_ENABLE_TINY_RENDERER, 0, physicsClientId=self.client)
+            self._load_flags = p.URDF_IGNORE_VISUAL_SHAPES
         self._build()
 
     def _build(self) -> None:
@@ -165,10 +175,13 @@ class Scene:
         # order depends on it, and the contact dynamics are chaotic.
         with _silenced_stdout():  # PyBullet's URDF merger prints a line per link
             self.plane_id = p.loadURDF(
-                urdf["plane"], basePosition=(0, 0, PLANE_ORIGIN_Z), physicsClientId=c
+                urdf["plane"],
+                basePosition=(0, 0, PLANE_ORIGIN_Z),
+                flags=self._load_flags,
+                physicsClientId=c,
             )
             p.changeDynamics(self.plane_id, -1, lateralFriction=PLANE_FRICTION, physicsClientId=c)
-            flags = p.URDF_MAINTAIN_LINK_ORDER | p.URDF_MERGE_FIXED_LINKS
+            flags = p.URDF_MAINTAIN_LINK_ORDER | p.URDF_MERGE_FIXED_LINKS | self._load_flags
             self.finger_ids: list[int] = []
             for base, yaw_deg in zip(FINGER_BASES, (0.0, 90.0, 180.0, 270.0), strict=True):
                 orientation = p.getQuaternionFromEuler(
@@ -190,6 +203,7 @@ class Scene:
                     urdf["object"],
                     basePosition=OBJECT_SPAWN,
                     baseOrientation=(0, 0, 0, 1),
+                    flags=self._load_flags,
                     physicsClientId=c,
                 )
                 # Only the base link gets the object friction, as in the authors' code:
@@ -200,7 +214,9 @@ class Scene:
                     lateralFriction=self.object_spec.lateral_friction,
                     physicsClientId=c,
                 )
-            self.palm_id = p.loadURDF(urdf["palm"], basePosition=PALM_CENTRE, physicsClientId=c)
+            self.palm_id = p.loadURDF(
+                urdf["palm"], basePosition=PALM_CENTRE, flags=self._load_flags, physicsClientId=c
+            )
         p.createConstraint(
             self.palm_id,
             -1,
@@ -253,24 +269,24 @@ class Scene:
 
         Each joint gets its spring torque ``-k q`` plus the torque of its axis;
         PyBullet clears applied torques after every step, so this runs per
-        substep. The per-joint sums are plain Python over 10-element lists:
-        at this size that is faster than numpy's per-call overhead.
+        substep. This loop is most of the time outside ``stepSimulation``, so
+        the per-joint arithmetic is ``map`` over 10-element lists (C loops, no
+        per-call numpy overhead) and the PyBullet functions are looked up once
+        per call.
         """
         c = self.client
         joints = self.joint_indices
         stiffness = self._stiffness_list
         bodies = self.finger_ids
+        read, write, step = p.getJointStates, p.setJointMotorControlArray, p.stepSimulation
+        torque_control = p.TORQUE_CONTROL
+        angle = operator.itemgetter(0)
         for drive in axis_torques[:, self.torque_column].tolist():
             for body, finger_drive in zip(bodies, drive, strict=True):
-                states = p.getJointStates(body, joints, physicsClientId=c)
-                forces = [
-                    tau - k * state[0]
-                    for state, k, tau in zip(states, stiffness, finger_drive, strict=True)
-                ]
-                p.setJointMotorControlArray(
-                    body, joints, p.TORQUE_CONTROL, forces=forces, physicsClientId=c
-                )
-            p.stepSimulation(physicsClientId=c)
+                springs = map(operator.mul, stiffness, map(angle, read(body, joints, c)))
+                forces = list(map(operator.sub, finger_drive, springs))
+                write(body, joints, torque_control, forces=forces, physicsClientId=c)
+            step(physicsClientId=c)
 
     # -- state ----------------------------------------------------------------------
 
