@@ -36,6 +36,8 @@ from cpd.continual import expert_evaluation_seed
 from cpd.evaluate import evaluate_policy
 from cpd.experts import monitored_env, new_model
 
+PYBULLET_SOLVER_ITERATIONS = 50  # PyBullet's default: a config's solver_iterations null
+
 
 @dataclasses.dataclass(frozen=True)
 class Recipe:
@@ -120,6 +122,12 @@ class _AtBudgets(BaseCallback):
             self.on_budget(self.pending.pop(0))
 
 
+def physics_label(physics: PhysicsConfig) -> str:
+    """What a run trained at, for the table: substep, solver iterations, reset."""
+    iterations = physics.solver_iterations or PYBULLET_SOLVER_ITERATIONS
+    return f"dt {physics.bullet_time_step}, {iterations} iterations, {physics.reset_mode} reset"
+
+
 def run(
     name: str,
     recipe_name: str,
@@ -171,6 +179,7 @@ def run(
             "recipe": recipe_name,
             "seed": seed,
             "steps": steps,
+            "train_physics": physics_label(physics),
             "train_wall_s": round(train_wall, 1),
             "score_train_physics": round(score(physics), 2),
             "score_reference_physics": round(score(reference), 2),
@@ -206,11 +215,17 @@ def main() -> None:
         "recipe",
         "seed",
         "steps",
+        "train_physics",
         "train_wall_s",
         "score_train_physics",
         "score_reference_physics",
     ]
     new_file = not args.out.exists()
+    if not new_file:
+        with open(args.out, newline="") as handle:
+            header = next(csv.reader(handle), [])
+        if header != fields:
+            parser.error(f"{args.out} has the columns {header}, not {fields}: name a new --out")
     with open(args.out, "a", newline="") as handle:
         writer = csv.DictWriter(handle, fieldnames=fields)
         if new_file:

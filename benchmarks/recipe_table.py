@@ -4,8 +4,9 @@ Each budget's cell is "training physics / reference physics", the mean over
 the seeds measured (their number in the ``seeds`` column; with two or more,
 the range of the reference-physics scores follows in brackets). The wall
 column is the mean training time to the largest budget the row reached,
-evaluations excluded. A file may be named ``PATH:LABEL``, the physics its runs trained at (the CSV
-does not say: it is the ``--config`` of the run).
+evaluations excluded. The "trained at" column is the CSV's ``train_physics``;
+a file may be named ``PATH:LABEL`` to name it instead (older CSVs lack the
+column: their physics was the ``--config`` of the run).
 
     python benchmarks/recipe_table.py "screen.csv:fast preset" "ref.csv:reference"
 """
@@ -37,7 +38,7 @@ def ablation_table(rows: pd.DataFrame) -> str:
         "recipe",
         "trained at",
         "seeds",
-        *(f"{b // 1000}k" for b in budgets),
+        *(f"{b / 1000:g}k" for b in budgets),
         "wall (min)",
     ]
     lines = ["| " + " | ".join(header) + " |", "|---|---|---|---:|" + "---:|" * (len(budgets) + 1)]
@@ -59,7 +60,12 @@ def main() -> None:
     frames = []
     for spec in args.csv:
         path, _, label = spec.partition(":")
-        frames.append(pd.read_csv(Path(path)).assign(physics=label or "-"))
+        frame = pd.read_csv(Path(path))
+        if label:
+            frame["physics"] = label
+        else:
+            frame["physics"] = frame.get("train_physics", "-")
+        frames.append(frame)
     rows = pd.concat(frames, ignore_index=True)
     print(ablation_table(rows))
 
