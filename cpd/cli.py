@@ -55,7 +55,7 @@ def model_physics(model: Path) -> dict[str, Any]:
 
 def _rollout(args: argparse.Namespace) -> int:
     from cpd.config import PhysicsConfig
-    from cpd.evaluate import evaluate_policy
+    from cpd.evaluate import episode_seeds, evaluate_policy
     from cpd.experts import load_expert
     from cpd.record import record_rollout
 
@@ -74,9 +74,10 @@ def _rollout(args: argparse.Namespace) -> int:
     for i, score in enumerate(stats.scores):
         print(f"episode {i}: score {score:.2f} deg, return {stats.returns[i]:.1f}")
     print(f"mean score {stats.mean_score:.2f} deg over {args.episodes} episodes")
-    if args.record is not None:
-        summary = record_rollout(model, args.object, args.record, seed=args.seed, **physics)
-        print(f"recorded {args.record} (score {summary.score_deg:.2f} deg)")
+    if args.record is not None:  # episode 0 again: same reset seed, same actions
+        first = episode_seeds(args.seed, 1)[0]
+        summary = record_rollout(model, args.object, args.record, seed=first, **physics)
+        print(f"recorded episode 0 to {args.record} (score {summary.score_deg:.2f} deg)")
     return 0
 
 
@@ -123,13 +124,15 @@ def build_parser() -> argparse.ArgumentParser:
         "rollout",
         help="roll out an expert or student",
         description="Evaluate MODEL.zip (deterministic actions) on OBJECT with the physics "
-        "its provenance records; with --record, also write one episode as a rerun .rrd.",
+        "its provenance records; with --record, also write episode 0 as a rerun .rrd.",
     )
     roll.add_argument("model")
     roll.add_argument("--object", required=True)
     roll.add_argument("--episodes", type=int, default=1)
-    roll.add_argument("--seed", type=int, default=0, help="reset seed of the first episode")
-    roll.add_argument("--record", type=Path, help="write a recording of one episode here")
+    roll.add_argument(
+        "--seed", type=int, default=0, help="seed of the episodes' reset seeds (as in evaluation)"
+    )
+    roll.add_argument("--record", type=Path, help="write a recording of episode 0 here")
     roll.add_argument("--bullet-time-step", type=float, help="override the recorded substep")
     roll.add_argument("--solver-iterations", type=int, help="override the recorded iterations")
     roll.add_argument("--init-noise", type=float, help="override the recorded start noise")

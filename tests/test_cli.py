@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 import shutil
 import subprocess
 import sys
@@ -89,4 +90,7 @@ def test_rollout_uses_the_recorded_physics(smoke_tree: Path, tmp_path: Path, cap
     printed = capsys.readouterr().out
     assert '"bullet_time_step": 0.001' in printed and "mean score" in printed
     assert out.is_file() and out.stat().st_size > 0
+    # The recording replays episode 0: the same score.
+    evaluated = re.search(r"episode 0: score (\S+) deg", printed).group(1)
+    assert re.search(r"recorded episode 0 to .* \(score (\S+) deg\)", printed).group(1) == evaluated
     assert main(["rollout", str(tmp_path / "none.zip"), "--object", "cube"]) == 1
