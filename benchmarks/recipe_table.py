@@ -61,11 +61,7 @@ def main() -> None:
     for spec in args.csv:
         path, _, label = spec.partition(":")
         frame = pd.read_csv(Path(path))
-        if label:
-            frame["physics"] = label
-        else:
-            frame["physics"] = frame.get("train_physics", "-")
-        frames.append(frame)
+        frames.append(frame.assign(physics=label or frame.get("train_physics", "-")))
     rows = pd.concat(frames, ignore_index=True)
     print(ablation_table(rows))
 

@@ -162,7 +162,7 @@ def test_rollout_does_not_depend_on_earlier_episodes(name: str, reset_mode: str)
 
 @pytest.mark.parametrize("name", ["bunny", "cross"])
 def test_visual_shapes_change_nothing_but_the_visual_shapes(name: str) -> None:
-    """Scenes skip the renderer unless asked (80% of a reset): the same bits either way."""
+    """Scenes skip the renderer unless asked (most of a reset): the same bits either way."""
     actions = random_actions(30)
     plain, shown = (
         make(name, reset_mode="snapshot"),

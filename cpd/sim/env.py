@@ -61,7 +61,7 @@ class InHandRotationEnv(gym.Env):
     that emits them has a bug worth seeing. Stable-baselines3 clips its own
     actions to the space before stepping. ``visual_shapes`` keeps PyBullet's
     renderer, which gives the bodies their visual shapes
-    (``getVisualShapeData``): only a recording needs them, they cost 80% of a
+    (``getVisualShapeData``): only a recording needs them, they cost most of a
     reset and change no dynamics.
     """
 
