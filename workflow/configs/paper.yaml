@@ -1,5 +1,5 @@
 # Paper scale: the paper's experiment on a cluster (see workflow/profiles/slurm).
-#   snakemake --profile workflow/profiles/slurm
+#   .venv/bin/snakemake --profile workflow/profiles/slurm
 # PPO as the authors ran it: 5 environments x 20000 steps per rollout, 4e6 steps
 # in all per expert, 20 seeds per object; the authors' substep of 0.0002 s.
 

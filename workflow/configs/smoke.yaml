@@ -1,6 +1,7 @@
-# Smoke scale: tiny budgets so the whole DAG runs in a few minutes on 2 cores
-# (CI runs it). Results are meaningless; only the plumbing is exercised.
-#   snakemake -j2 results/tables/cpd_M100.csv --configfile workflow/configs/smoke.yaml
+# Smoke scale: tiny budgets so the whole DAG runs in minutes on 2 cores (CI
+# runs it; measured on 2 loaded cores: this table 4 min 27 s, the whole smoke
+# scale 14.5 min). Results are meaningless; only the plumbing is exercised.
+#   .venv/bin/snakemake -j2 results-smoke/tables/cpd_M100.csv --configfile workflow/configs/smoke.yaml
 
 results_dir: results-smoke
 logs_dir: logs/smoke
