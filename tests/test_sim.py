@@ -278,3 +278,29 @@ def test_package_directory_stays_untouched(tmp_path) -> None:
     before = sorted(path.name for path in package.iterdir())
     make("bunny").reset(seed=0)
     assert sorted(path.name for path in package.iterdir()) == before
+
+
+def test_gait_clock_appends_sin_cos_per_period_after_the_layout() -> None:
+    plain, clocked = make("cube"), make("cube", gait_periods=(20, 50))
+    assert plain.unwrapped.gait_periods == ()
+    assert "gait_clock" not in plain.unwrapped.observation_layout
+    obs, _ = plain.reset(seed=3)
+    obs_clock, _ = clocked.reset(seed=3)
+    assert obs.shape == (262,) and obs_clock.shape == (266,)
+    assert clocked.observation_space.shape == (266,)
+    assert clocked.unwrapped.observation_layout["gait_clock"] == slice(262, 266)
+    np.testing.assert_array_equal(obs_clock[:262], obs)
+    np.testing.assert_array_equal(obs_clock[262:], np.float32([0, 1, 0, 1]))
+    action = random_actions(1)[0]
+    obs, *_ = plain.step(action)
+    obs_clock, *_ = clocked.step(action)
+    np.testing.assert_array_equal(obs_clock[:262], obs)
+    phases = 2 * np.pi * np.array([1 / 20, 1 / 50])
+    expected = np.float32(
+        [np.sin(phases[0]), np.cos(phases[0]), np.sin(phases[1]), np.cos(phases[1])]
+    )
+    np.testing.assert_array_equal(obs_clock[262:], expected)
+    with pytest.raises(ValueError, match="gait_periods"):
+        make("cube", gait_periods=(0,))
+    plain.close()
+    clocked.close()

@@ -63,6 +63,13 @@ class InHandRotationEnv(gym.Env):
     renderer, which gives the bodies their visual shapes
     (``getVisualShapeData``): only a recording needs them, they cost most of a
     reset and change no dynamics.
+
+    ``gait_periods`` (env steps) appends a gait clock to the observation, after
+    the 262 values of the layout: ``sin(2 pi t / T), cos(2 pi t / T)`` for each
+    period ``T``, ``t`` the steps since reset. A feed-forward policy cannot
+    count steps, so without it a periodic regrasping cycle must be read off
+    the fingers' state; the clock makes the phase explicit. Empty (default):
+    the observation is exactly the layout's.
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": []}
@@ -76,6 +83,7 @@ class InHandRotationEnv(gym.Env):
         solver_iterations: int | None = None,
         reset_mode: str = "settle",
         visual_shapes: bool = False,
+        gait_periods: tuple[int, ...] = (),
     ) -> None:
         spec = get_object(object)
         if reset_mode not in RESET_MODES:
@@ -91,6 +99,9 @@ class InHandRotationEnv(gym.Env):
         self.n_substeps = round(ACTION_TIME / bullet_time_step)
         if not math.isclose(self.n_substeps * bullet_time_step, ACTION_TIME, rel_tol=1e-9):
             raise ValueError(f"bullet_time_step {bullet_time_step} must divide {ACTION_TIME} s")
+        if any(int(period) != period or period < 1 for period in gait_periods):
+            raise ValueError(f"gait_periods must be positive integers, got {gait_periods}")
+        self.gait_periods = tuple(int(period) for period in gait_periods)
         if solver_iterations is not None and solver_iterations < 1:
             raise ValueError(f"solver_iterations must be >= 1, got {solver_iterations}")
         self.scene = Scene(
@@ -100,6 +111,11 @@ class InHandRotationEnv(gym.Env):
         n_joints = len(self.scene.joint_indices)
         self.observation_layout = _observation_layout(n_joints)
         obs_size = self.observation_layout["applied_torques"].stop
+        if self.gait_periods:
+            self.observation_layout["gait_clock"] = slice(
+                obs_size, obs_size + 2 * len(self.gait_periods)
+            )
+            obs_size += 2 * len(self.gait_periods)
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, (obs_size,), np.float32)
         self.action_space = gym.spaces.Box(-1.0, 1.0, (2 * N_FINGERS,), np.float32)
         self._one_hot = np.zeros(len(OBJECT_NAMES))
@@ -213,6 +229,9 @@ class InHandRotationEnv(gym.Env):
             velocities.ravel(),
             self._torque,
         )
+        if self.gait_periods:
+            phases = 2.0 * math.pi * self._steps / np.asarray(self.gait_periods, np.float64)
+            parts = (*parts, np.column_stack([np.sin(phases), np.cos(phases)]).ravel())
         return np.concatenate(parts).astype(np.float32)
 
     @property
