@@ -38,6 +38,7 @@ from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv
 
+from cpd.cluster import ExpertLock, slice_callback
 from cpd.config import PhysicsConfig, PPOConfig
 from cpd.evaluate import make_env, run_episodes
 from cpd.provenance import Provenance, atomic_path, config_hash, sha256_file, write_json
@@ -399,6 +400,8 @@ def train_expert(
     this attempt only.
     """
     torch.set_num_threads(1)
+    lock = ExpertLock(checkpoint_dir)  # a second job for this expert exits, naming the first
+    callback = slice_callback(callback)  # stops after a checkpoint before the job's time limit
     fingerprint = config_hash(
         {
             "config": provenance.config_hash,
@@ -440,6 +443,7 @@ def train_expert(
     finally:
         env.close()
         evaluate.env.close()
+        lock.release()
 
     best = state.best
     assert best is not None  # at least the final evaluation exists
