@@ -1,6 +1,7 @@
 # Smoke scale: tiny budgets so the whole DAG runs in minutes on 2 cores (CI
-# runs it; measured on 2 loaded cores: this table 4 min 27 s, the whole smoke
-# scale 14.5 min). Results are meaningless; only the plumbing is exercised.
+# runs it; measured on 2 loaded cores: the cpd_M100 table below 4 min 27 s,
+# the whole smoke scale 14.5 min). Results are meaningless; only the plumbing
+# is exercised.
 #   .venv/bin/snakemake -j2 results-smoke/tables/cpd_M100.csv --configfile workflow/configs/smoke.yaml
 
 results_dir: results-smoke
