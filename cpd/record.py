@@ -39,7 +39,7 @@ YAW_ENTITY = "plots/yaw_deg"
 REWARD_ENTITY = "plots/reward"
 ACTION_ENTITY = "plots/action"
 #: Series names of the 8 action components: a[2i] drives finger i's flexion joints,
-#: a[2i + 1] its adduction joints (DESIGN.md §1, Control).
+#: a[2i + 1] its adduction joints (docs/design.md, "Control").
 ACTION_NAMES: tuple[str, ...] = tuple(
     f"finger_{finger}/{axis}" for finger in range(N_FINGERS) for axis in ("flexion", "adduction")
 )

@@ -30,7 +30,7 @@ class JointAxis:
 
 @dataclass(frozen=True)
 class FingerDefinition:
-    """Geometry and stiffness of one finger (DESIGN.md §1)."""
+    """Geometry and stiffness of one finger (docs/design.md, "The hand")."""
 
     n_joints: int = 10
     link_size: Vec3 = (0.46, 0.34, 0.2)  # x, y, z; z is the length along the finger

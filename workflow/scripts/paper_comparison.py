@@ -28,7 +28,7 @@ with atomic_path(snakemake.output.markdown) as tmp:
 note = (
     f"Stream {', '.join(stream)}; memory sizes {snakemake.params.memory_sizes}. "
     "Ours: mean over runs with a 95% bootstrap interval. Table I is built from Joint "
-    "training (one experience with every demonstration), see DESIGN.md. Experts are scored "
+    "training (one experience with every demonstration), see docs/design.md. Experts are scored "
     "at the config's physics and at the reference physics (substep 0.0004 s, 50 solver "
     "iterations, settling reset): the paper's experts are at the latter."
 )
