@@ -5,6 +5,7 @@
 from snakemake.logging import logger
 from snakemake.utils import min_version
 
+from cpd.cluster import announce_run, check_partition_limits
 from cpd.config import check_config_files, validate_config
 
 min_version("9.0")
@@ -18,6 +19,15 @@ configfile: "config.yaml"
 
 
 config.update(validate_config(config))
+# First: the config files merged, the scale and results_dir (and a warning when
+# they are not the profile's: a --configfile replaces the profile's configfile).
+announce_run(workflow, config)
+
+
+# Before the first submission (slurm executor): refuse jobs whose runtime exceeds
+# their partition's MaxTime, which Slurm would keep pending forever.
+onstart:
+    check_partition_limits(workflow)
 
 
 report: "workflow/report/workflow.rst"
