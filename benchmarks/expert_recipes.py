@@ -1,11 +1,16 @@
-"""Expert recipes: PPO variants (and SAC) trained for a fixed budget, scored at both physics.
+"""Expert recipes: PPO variants, off-policy learners and a gait clock, scored at both physics.
 
 For every (object, recipe, seed): the deterministic evaluation score (degrees,
 the evaluation episodes of ``evaluate_expert``) at each budget in ``--budgets``
 at the training physics and at the reference physics (substep 0.0004 s,
 PyBullet's 50 solver iterations, the authors' settling reset), and the wall
 time to reach it. Recipes that train at the reference physics keep the
-snapshot reset during training. Rows are
+snapshot reset during training. ``train_cpu_s`` is the process CPU time spent
+training (evaluations excluded): with ``torch.set_num_threads(1)`` the
+core-seconds a budget cost, whatever else the machine ran. Off-policy recipes
+(``tqc``, ``sac-plain``) take one gradient step per environment step on
+rewards scaled to order 1 per step; ``clock*`` recipes are the config's PPO
+with a gait clock in the observation (``gait_periods`` of the env). Rows are
 appended to ``--out`` as they are measured, so a stopped run keeps what it
 finished. ``--save-models DIR`` also keeps the policy of every budget
 (``{object}-{recipe}-seed{seed}-{steps}.zip``, with ``...-vecnormalize.pkl`` for
@@ -26,15 +31,20 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+import gymnasium as gym
 import torch
-from stable_baselines3 import PPO, SAC
+from sb3_contrib import TQC
+from stable_baselines3 import SAC
+from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
 from cpd.config import Config, PhysicsConfig, load_config
 from cpd.continual import expert_evaluation_seed
-from cpd.evaluate import evaluate_policy
+from cpd.evaluate import run_episodes
 from cpd.experts import monitored_env, new_model
+from cpd.sim import ENV_ID
 
 PYBULLET_SOLVER_ITERATIONS = 50  # PyBullet's default: a config's solver_iterations null
 
@@ -50,6 +60,12 @@ class Recipe:
     sde_sample_freq: int = -1  # gSDE: resample the exploration matrix every n steps
     reference_physics: bool = False  # train at the reference physics, not the config's
     sac: bool = False  # SAC (tanh-squashed Gaussian) instead of PPO; ``ppo`` is ignored
+    gait_periods: tuple[int, ...] = ()  # the env's gait clock (periods in env steps)
+    # An off-policy learner instead of PPO ("tqc" or "sac"), built by ``new_off_policy``
+    # with these overrides; ``ppo`` is ignored but for gamma.
+    off_policy: str | None = None
+    off_policy_kwargs: dict[str, Any] = dataclasses.field(default_factory=dict)
+    reward_scale: float | None = None  # None: the config's (PPO's) reward scale
 
 
 RECIPES: dict[str, Recipe] = {
@@ -69,6 +85,25 @@ RECIPES: dict[str, Recipe] = {
     "wide": Recipe(net_arch=(256, 256)),
     "lowlr": Recipe(ppo={"learning_rate": 3e-4}),
     "sac": Recipe(sac=True),
+    # PPO as in config.yaml with a gait clock, at the reference physics.
+    "clock20": Recipe(reference_physics=True, gait_periods=(20,)),
+    "clock50": Recipe(reference_physics=True, gait_periods=(50,)),
+    "clock20-50": Recipe(reference_physics=True, gait_periods=(20, 50)),
+    # Off-policy, one gradient step per env step. Paper reward x 0.05: a step
+    # that turns the object 1 degree earns 0.87 (1000 x 0.01745 rad x 0.05).
+    # Learning rate 1e-4 (SB3's 3e-4 was fast, then unstable, in the issue's probe).
+    "tqc": Recipe(reference_physics=True, off_policy="tqc", reward_scale=0.05),
+    "sac-plain": Recipe(reference_physics=True, off_policy="sac", reward_scale=0.05),
+}
+
+OFF_POLICY_DEFAULTS: dict[str, Any] = {
+    "learning_rate": 1e-4,
+    "buffer_size": 300_000,
+    "batch_size": 256,
+    "tau": 0.005,
+    "train_freq": 1,
+    "gradient_steps": 1,
+    "learning_starts": 2000,
 }
 
 
@@ -93,10 +128,53 @@ def new_sac(env: DummyVecEnv, gamma: float, seed: int) -> SAC:
     )
 
 
+def new_off_policy(
+    env: DummyVecEnv, kind: str, gamma: float, seed: int, overrides: dict[str, Any]
+) -> TQC | SAC:
+    """TQC (2 critics of 25 quantiles, 2 dropped per critic) or SAC, 256-256, no gSDE."""
+    kwargs = {**OFF_POLICY_DEFAULTS, **overrides}
+    policy_kwargs: dict[str, Any] = {"net_arch": [256, 256]}
+    if kind == "tqc":
+        policy_kwargs |= {"n_critics": 2, "n_quantiles": 25}
+        kwargs.setdefault("top_quantiles_to_drop_per_net", 2)
+    elif kind != "sac":
+        raise ValueError(f"unknown off-policy learner {kind!r}")
+    policy_kwargs |= kwargs.pop("policy_kwargs", {})
+    cls = TQC if kind == "tqc" else SAC
+    return cls(
+        "MlpPolicy",
+        env,
+        gamma=gamma,
+        policy_kwargs=policy_kwargs,
+        seed=seed,
+        device="cpu",
+        verbose=0,
+        **kwargs,
+    )
+
+
+def recipe_env(name: str, physics: PhysicsConfig, gait_periods: tuple[int, ...]) -> gym.Env:
+    """``cpd.evaluate.make_env`` with the recipe's gait clock (none: the same env)."""
+    extra = {"gait_periods": gait_periods} if gait_periods else {}
+    return gym.make(ENV_ID, object=name, **physics.env_kwargs(), **extra)
+
+
+def training_env(
+    name: str, physics: PhysicsConfig, reward_scale: float, gait_periods: tuple[int, ...]
+) -> gym.Env:
+    """``cpd.experts.monitored_env`` with the recipe's gait clock."""
+    if not gait_periods:
+        return monitored_env(name, physics, reward_scale)
+    env = Monitor(recipe_env(name, physics, gait_periods))
+    if reward_scale == 1.0:
+        return env
+    return gym.wrappers.TransformReward(env, lambda reward: reward_scale * reward)
+
+
 class NormalizedPolicy:
     """An SB3 model acting on observations normalised with frozen VecNormalize statistics."""
 
-    def __init__(self, model: PPO | SAC, normalizer: VecNormalize | None) -> None:
+    def __init__(self, model: BaseAlgorithm, normalizer: VecNormalize | None) -> None:
         self.model = model
         self.normalizer = normalizer
 
@@ -145,10 +223,15 @@ def run(
         # Training at the reference physics keeps the cheap snapshot reset (history-free too).
         physics = dataclasses.replace(reference, reset_mode="snapshot")
     scale = 1.0 if recipe.normalize else ppo.reward_scale
-    env = DummyVecEnv([functools.partial(monitored_env, name, physics, scale)] * ppo.n_envs)
+    if recipe.reward_scale is not None:
+        scale = recipe.reward_scale
+    periods = recipe.gait_periods
+    env = DummyVecEnv([functools.partial(training_env, name, physics, scale, periods)] * ppo.n_envs)
     if recipe.normalize:
         env = VecNormalize(env, gamma=ppo.gamma)
-    if recipe.sac:
+    if recipe.off_policy is not None:
+        model = new_off_policy(env, recipe.off_policy, ppo.gamma, seed, recipe.off_policy_kwargs)
+    elif recipe.sac:
         model = new_sac(env, ppo.gamma, seed)
     else:
         model = new_model(env, ppo, seed, use_sde=recipe.use_sde, net_arch=recipe.net_arch)
@@ -157,23 +240,28 @@ def run(
         model.sde_sample_freq = recipe.sde_sample_freq
     normalizer = env if recipe.normalize else None
     episodes, eval_seed = config.eval.episodes, expert_evaluation_seed(config.eval.seed)
-    start = time.monotonic()
-    eval_s = 0.0
+    start, start_cpu = time.monotonic(), time.process_time()
+    eval_s = eval_cpu_s = 0.0
 
     def score(physics_: PhysicsConfig) -> float:
         if normalizer is not None:
             normalizer.training = False
         try:
             policy = NormalizedPolicy(model, normalizer)
-            return evaluate_policy(policy, name, physics_, episodes, eval_seed).mean_score
+            eval_env = recipe_env(name, physics_, periods)
+            try:
+                return run_episodes(policy, eval_env, episodes, eval_seed).mean_score
+            finally:
+                eval_env.close()
         finally:
             if normalizer is not None:
                 normalizer.training = True
 
     def on_budget(steps: int) -> None:
-        nonlocal eval_s
+        nonlocal eval_s, eval_cpu_s
         train_wall = time.monotonic() - start - eval_s
-        began = time.monotonic()
+        train_cpu = time.process_time() - start_cpu - eval_cpu_s
+        began, began_cpu = time.monotonic(), time.process_time()
         row = {
             "object": name,
             "recipe": recipe_name,
@@ -181,6 +269,7 @@ def run(
             "steps": steps,
             "train_physics": physics_label(physics),
             "train_wall_s": round(train_wall, 1),
+            "train_cpu_s": round(train_cpu, 1),
             "score_train_physics": round(score(physics), 2),
             "score_reference_physics": round(score(reference), 2),
         }
@@ -190,6 +279,7 @@ def run(
             if normalizer is not None:
                 normalizer.save(f"{stem}-vecnormalize.pkl")
         eval_s += time.monotonic() - began
+        eval_cpu_s += time.process_time() - began_cpu
         writer(row)
 
     model.learn(total_timesteps=budgets[-1], callback=_AtBudgets(budgets, on_budget))
@@ -217,17 +307,20 @@ def main() -> None:
         "steps",
         "train_physics",
         "train_wall_s",
+        "train_cpu_s",
         "score_train_physics",
         "score_reference_physics",
     ]
+    older = [field for field in fields if field != "train_cpu_s"]  # files before train_cpu_s
     new_file = not args.out.exists()
     if not new_file:
         with open(args.out, newline="") as handle:
             header = next(csv.reader(handle), [])
-        if header != fields:
+        if header not in (fields, older):
             parser.error(f"{args.out} has the columns {header}, not {fields}: name a new --out")
+        fields = header
     with open(args.out, "a", newline="") as handle:
-        writer = csv.DictWriter(handle, fieldnames=fields)
+        writer = csv.DictWriter(handle, fieldnames=fields, extrasaction="ignore")
         if new_file:
             writer.writeheader()
 
