@@ -138,7 +138,7 @@ class SliceTimer:
 
     Checked at the start of each rollout, after the expert's own callback has
     written the checkpoint of the update before it: the job stops when the
-    time left is less than 1.5 times its longest update so far plus
+    time left is less than 1.25 times its longest update so far plus
     :data:`SLICE_RESERVE_S` (or a tenth of the budget, if smaller). The first
     update of a slice always runs, so every slice makes progress.
     """
@@ -160,7 +160,7 @@ class SliceTimer:
             self.longest_update_s = max(self.longest_update_s, now - self._update_start)
         self._update_start = now
         left = self.budget_s - (now - self.start)
-        return self._rollouts > 1 and left < 1.5 * self.longest_update_s + self.reserve_s
+        return self._rollouts > 1 and left < 1.25 * self.longest_update_s + self.reserve_s
 
     def message(self, step: int) -> str:
         return (
@@ -374,20 +374,25 @@ def slices_retries(runtime_min: float, retries: int, max_min: float) -> int:
     return math.ceil((retries + 1) * runtime_min / max_min)
 
 
-def refusal(over: Sequence[tuple[Request, float]], retries: int, profile: str = PROFILE) -> str:
+def refusal(
+    over: Sequence[tuple[Request, float]],
+    retries: int,
+    profile: str = PROFILE,
+    default_partition: str | None = None,
+) -> str:
     """The message that stops a run whose jobs would wait forever, and what fixes it."""
     lines = [
-        f"cpd: refusing to submit: {len(over)} of the jobs' requests exceed their Slurm "
+        f"cpd: refusing to submit: {len(over)} rule(s) ask for more time than their Slurm "
         "partition's MaxTime, and Slurm (EnforcePartLimits=NO, its default) would keep "
-        "them pending forever (PartitionTimeLimit) while Snakemake waits:"
+        "their jobs pending forever (PartitionTimeLimit) while Snakemake waits:"
     ]
     fixes: dict[str, float] = {}
     new_retries = retries
     for request, limit in over:
-        partition = request.partition or "(default)"
+        partition = request.partition or f"{default_partition or '?'} (the default)"
         lines.append(
             f"  {request.name}: {request.jobs} job(s) of {request.runtime_min:g} min "
-            f"({_hours(request.runtime_min or 0)}), partition {partition} allows "
+            f"({_hours(request.runtime_min or 0)}); partition {partition} allows "
             f"{limit:g} min ({_hours(limit)})"
         )
         for rule in request.rules:
@@ -398,25 +403,24 @@ def refusal(over: Sequence[tuple[Request, float]], retries: int, profile: str = 
         f"    {rule}:\n      runtime: {limit:g}" for rule, limit in sorted(fixes.items())
     )
     lines.append(
-        f"Fix: in {profile}, under set-resources (a --set-resources on the command line "
-        "would replace the profile's whole set-resources), set\n" + settings
+        f"Fix: in {profile}, under set-resources (not --set-resources on the command line: "
+        "it would replace the profile's whole set-resources), set\n" + settings
     )
     grouped = [request.name for request, _ in over if request.name.startswith("group ")]
     if grouped:
         lines.append(
-            "  (a group's runtime is the sum of its members': lower group-components "
-            f"for {', '.join(grouped)} instead, or lower its members' runtimes)"
+            "  (a group job asks for the sum of its members' runtimes: for "
+            f"{', '.join(grouped)}, lower group-components or its members' runtimes)"
         )
     if new_retries > retries:
         lines.append(
-            f"  and retries: {new_retries} (now {retries}): experts then train in slices "
-            "of the partition's MaxTime, each attempt resuming from the last checkpoint, "
-            "and the attempts keep the training time the profile gives an expert now."
+            f"  and retries: {new_retries} (now {retries}): experts then train in slices of "
+            "the partition's MaxTime, each resuming from the last checkpoint, and the "
+            "attempts keep the training time the profile gives an expert now."
         )
     lines.append(
         'Or choose a partition with a longer MaxTime (sinfo -o "%P %l"): '
-        "--default-resources slurm_partition=NAME. To skip this check: "
-        f"{CHECK_ENV}=never."
+        f"--default-resources slurm_partition=NAME. To skip this check: {CHECK_ENV}=never."
     )
     return "\n".join(lines)
 
@@ -453,7 +457,10 @@ def check_partition_limits(workflow: Any, run: Any = subprocess.run) -> None:
     over = over_limit(requests, partitions)
     if over:
         message = refusal(
-            over, workflow.execution_settings.retries, profile_setting("set-resources") or PROFILE
+            over,
+            workflow.execution_settings.retries,
+            profile_setting("set-resources") or PROFILE,
+            partitions.default,
         )
         logger.error(message)
         raise WorkflowError("jobs exceed their partition's MaxTime (see above); nothing submitted")

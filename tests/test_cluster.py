@@ -1,0 +1,296 @@
+"""cpd.cluster: Slurm times, the MaxTime refusal, time slices of an expert, the expert lock."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import textwrap
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import pytest
+import torch
+from conftest import SMOKE, SMOKE_RESULTS, copy_workflow, snakemake, tiny_config
+
+from cpd.cluster import (
+    SLICE_ENV,
+    ExpertBusy,
+    ExpertLock,
+    Partitions,
+    Request,
+    SliceEnded,
+    SliceTimer,
+    describe_run,
+    over_limit,
+    parse_sinfo,
+    profiles_in,
+    refusal,
+    requests_of,
+    slurm_minutes,
+)
+from cpd.experts import ExpertFiles, load_expert, train_expert
+from cpd.provenance import make_provenance
+
+
+@pytest.mark.parametrize(
+    ("text", "minutes"),
+    [
+        ("30", 30),
+        ("30:00", 30),
+        ("2:00:00", 120),
+        ("1-00:00:00", 1440),
+        ("3-12", 3 * 1440 + 720),
+        ("1-2:30", 1440 + 150),
+        ("0:00:30", 0.5),
+        ("infinite", None),
+        ("UNLIMITED", None),
+        ("NOT_SET", None),
+    ],
+)
+def test_slurm_times(text: str, minutes: float | None) -> None:
+    assert slurm_minutes(text) == minutes
+
+
+def test_sinfo_partitions_and_default() -> None:
+    partitions = parse_sinfo("short* 12:00:00\nlong 3-00:00:00\nany infinite\n")
+    assert partitions.default == "short"
+    assert partitions.max_minutes == {"short": 720, "long": 4320, "any": None}
+    assert partitions.limit(None) == 720 and partitions.limit("any") is None
+
+
+@dataclass(frozen=True)
+class FakeRule:
+    name: str
+
+
+@dataclass(eq=False)
+class FakeJob:
+    rule: FakeRule
+    resources: dict[str, Any]
+
+
+@dataclass(eq=False)
+class FakeGroup:
+    groupid: str
+    jobs: list[FakeJob]
+    resources: dict[str, Any] = field(default_factory=dict)
+
+
+def job(rule: str, runtime: float | None, partition: str | None = None) -> FakeJob:
+    resources: dict[str, Any] = {} if runtime is None else {"runtime": runtime}
+    if partition:
+        resources["slurm_partition"] = partition
+    return FakeJob(FakeRule(rule), resources)
+
+
+def test_requests_count_jobs_and_sum_groups() -> None:
+    experts = [job("train_expert", 1440) for _ in range(3)]
+    tables = [job("table_cpd", 5), job("manifest", 30)]
+    group = FakeGroup("summary", tables, {"runtime": 35})
+    requests = requests_of([*experts, *tables], lambda j: group if j in tables else None)
+    assert Request("train_expert", ("train_expert",), None, 1440, 3) in requests
+    assert (
+        Request("group summary (manifest, table_cpd)", ("manifest", "table_cpd"), None, 35, 1)
+        in requests
+    )
+    assert len(requests) == 2
+
+
+def test_refusal_names_the_rules_and_the_setting() -> None:
+    partitions = Partitions({"short": 720, "long": None}, "short")
+    requests = [
+        Request("train_expert", ("train_expert",), None, 1440, 100),
+        Request("distill_replay", ("distill_replay",), None, 240, 150),
+        Request("sample_demos", ("sample_demos",), "long", 2000, 5),
+    ]
+    over = over_limit(requests, partitions)
+    assert [request.name for request, _ in over] == ["train_expert"]
+    message = refusal(over, retries=4, default_partition="short")
+    assert (
+        "train_expert: 100 job(s) of 1440 min (24 h); partition short (the default) allows 720 min"
+        in message
+    )
+    assert "    train_expert:\n      runtime: 720" in message
+    # 5 attempts of 24 h are kept as 10 slices of 12 h.
+    assert "retries: 10 (now 4)" in message
+    assert "workflow/profiles/slurm/config.yaml" in message
+
+
+def test_the_run_says_which_config_it_merged() -> None:
+    config = {
+        "objects": ["cube"],
+        "expert_seeds": [0, 1],
+        "ppo": {"total_timesteps": 100},
+        "physics": {"bullet_time_step": 0.0002},
+        "runs": 1,
+        "results_dir": "results-site",
+    }
+    profile = ("workflow/profiles/slurm/config.yaml", ["workflow/configs/paper.yaml"])
+    same = describe_run(
+        ["config.yaml", "workflow/configs/paper.yaml", "site.yaml"], config, profile
+    )
+    assert len(same) == 1 and "scale: paper" in same[0] and "results_dir: results-site" in same[0]
+    swapped = describe_run(["config.yaml", "site.yaml"], config, profile)
+    assert "scale: default" in swapped[0]
+    assert "replaces the profile's configfile" in swapped[1]
+    assert swapped[1].endswith("--configfile workflow/configs/paper.yaml site.yaml")
+
+
+def test_profiles_from_the_command_line(tmp_path: Path) -> None:
+    (tmp_path / "p").mkdir()
+    (tmp_path / "p" / "config.yaml").write_text("configfile: a.yaml\n")
+    argv = ["snakemake", "--profile", str(tmp_path / "p"), f"--profile={tmp_path / 'missing'}"]
+    assert profiles_in(argv, environ={}) == [tmp_path / "p" / "config.yaml"]
+    assert profiles_in(["snakemake"], environ={"SNAKEMAKE_PROFILE": str(tmp_path / "p")}) == [
+        tmp_path / "p" / "config.yaml"
+    ]
+
+
+class Clock:
+    def __init__(self) -> None:
+        self.now = 0.0
+
+    def __call__(self) -> float:
+        return self.now
+
+
+def test_slice_stops_when_the_next_update_would_not_fit() -> None:
+    clock = Clock()
+    timer = SliceTimer(3600, clock)  # reserve: 300 s
+    assert not timer.should_stop()  # the first rollout always starts
+    for _ in range(5):  # updates of 10 min: stop once less than 12.5 + 5 min are left
+        clock.now += 600
+        stop = timer.should_stop()
+        if stop:
+            break
+    assert stop and clock.now == 3000 and timer.longest_update_s == 600  # 20 min left at 2400
+
+
+LOCK_HOLDER = textwrap.dedent(
+    """
+    import sys, time
+    from pathlib import Path
+    from cpd.cluster import ExpertLock
+    lock = ExpertLock(Path(sys.argv[1]))
+    print("locked", flush=True)
+    time.sleep(120)
+    """
+)
+
+
+def test_a_second_job_for_the_same_expert_exits_naming_the_first(tmp_path: Path) -> None:
+    checkpoint = tmp_path / "seed0.ckpt"
+    env = {**os.environ, "SLURM_JOB_ID": "4242"}
+    holder = subprocess.Popen(
+        [sys.executable, "-c", LOCK_HOLDER, str(checkpoint)],
+        stdout=subprocess.PIPE,
+        text=True,
+        env=env,
+    )
+    try:
+        assert holder.stdout is not None and holder.stdout.readline() == "locked\n"
+        second = subprocess.run(
+            [sys.executable, "-c", LOCK_HOLDER, str(checkpoint)],
+            capture_output=True,
+            text=True,
+            timeout=60,
+        )
+        assert second.returncode == 1 and "locked" not in second.stdout
+        assert f"pid {holder.pid} on " in second.stderr and "Slurm job 4242" in second.stderr
+        with pytest.raises(ExpertBusy):
+            ExpertLock(checkpoint)
+    finally:
+        holder.kill()
+        holder.wait()
+    # The kernel drops the lock of a dead job: its successor takes over.
+    ExpertLock(checkpoint).release()
+    assert not checkpoint.exists()  # the lock file is beside the directory, not in it
+    assert (tmp_path / "seed0.ckpt.lock").read_text().startswith(f"pid {os.getpid()} on ")
+
+
+# One rollout = one 100-step episode, so resuming after a rollout is exact.
+TINY_PPO = {
+    "total_timesteps": 300,
+    "n_steps": 100,
+    "batch_size": 100,
+    "n_epochs": 2,
+    "eval_every": 100,
+}
+
+
+def train(directory: Path) -> Any:
+    config = tiny_config(ppo=TINY_PPO)
+    return train_expert(
+        "cube",
+        0,
+        config.ppo,
+        config.physics,
+        ExpertFiles(
+            *(
+                directory / name
+                for name in ("best.zip", "final.zip", "evaluations.csv", "meta.json")
+            )
+        ),
+        directory / "seed0.ckpt",
+        make_provenance("train_expert", {"ppo": TINY_PPO}, "test-code", seed=0),
+    )
+
+
+@pytest.mark.slow
+def test_an_expert_in_slices_ends_as_one_uninterrupted_run(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setenv(SLICE_ENV, "0.001")  # every slice stops after its first update
+    steps = []
+    for _ in range(5):
+        try:
+            result = train(tmp_path / "sliced")
+            break
+        except SliceEnded as ended:
+            steps.append(int(str(ended).split()[4]))
+    assert steps == [100, 200] and result.resumed_from_step == 200
+    monkeypatch.delenv(SLICE_ENV)
+    train(tmp_path / "straight")
+    for a, b in zip(
+        load_expert(tmp_path / "sliced" / "final.zip").policy.parameters(),
+        load_expert(tmp_path / "straight" / "final.zip").policy.parameters(),
+        strict=True,
+    ):
+        assert torch.equal(a, b)
+
+
+def fake_slurm(directory: Path, max_time: str) -> dict[str, str]:
+    """sinfo with one partition of ``max_time``; squeue answers nothing; sbatch must not run."""
+    directory.mkdir()
+    scripts = {
+        "sinfo": f'echo "short* {max_time}"',
+        "squeue": "exit 0",
+        "sbatch": 'echo "sbatch must not run: $*" >&2; exit 1',
+    }
+    for name, body in scripts.items():
+        (directory / name).write_text(f"#!/bin/sh\n{body}\n")
+        (directory / name).chmod(0o755)
+    return {"PATH": f"{directory}{os.pathsep}{os.environ['PATH']}"}
+
+
+@pytest.mark.slow
+def test_the_profile_refuses_before_submitting_jobs_over_max_time(tmp_path: Path) -> None:
+    """The Snakefile's onstart with the slurm executor, against a fake sinfo: no sbatch."""
+    workflow = copy_workflow(tmp_path)
+    result = snakemake(
+        workflow,
+        *("--profile", "workflow/profiles/slurm", f"{SMOKE_RESULTS}/tables/cpd_M100.csv"),
+        *("--configfile", "workflow/configs/paper.yaml", SMOKE),
+        env=fake_slurm(tmp_path / "fakebin", "12:00:00"),
+        timeout=300,
+    )
+    output = result.stdout
+    assert result.returncode != 0, output
+    assert "sbatch must not run" not in output and "submitted with SLURM jobid" not in output
+    assert "cpd: refusing to submit" in output
+    assert "partition short (the default) allows 720 min (12 h)" in output
+    assert "    train_expert:\n      runtime: 720" in output
+    first = next(line for line in output.splitlines() if line.startswith("cpd: "))
+    assert first.startswith(f"cpd: config config.yaml + workflow/configs/paper.yaml + {SMOKE};")
