@@ -96,10 +96,13 @@ RECIPES: dict[str, Recipe] = {
     "sac-plain": Recipe(reference_physics=True, off_policy="sac", reward_scale=0.05),
 }
 
+# 128-128 networks and batches of 128: a gradient step of TQC costs 20 ms of one
+# core here (SAC 12 ms) against 44 ms at 256-256 and 256 (SAC 24 ms), on top of
+# the env's 7-9 ms per step.
 OFF_POLICY_DEFAULTS: dict[str, Any] = {
     "learning_rate": 1e-4,
     "buffer_size": 300_000,
-    "batch_size": 256,
+    "batch_size": 128,
     "tau": 0.005,
     "train_freq": 1,
     "gradient_steps": 1,
@@ -131,9 +134,9 @@ def new_sac(env: DummyVecEnv, gamma: float, seed: int) -> SAC:
 def new_off_policy(
     env: DummyVecEnv, kind: str, gamma: float, seed: int, overrides: dict[str, Any]
 ) -> TQC | SAC:
-    """TQC (2 critics of 25 quantiles, 2 dropped per critic) or SAC, 256-256, no gSDE."""
+    """TQC (2 critics of 25 quantiles, 2 dropped per critic) or SAC, 128-128, no gSDE."""
     kwargs = {**OFF_POLICY_DEFAULTS, **overrides}
-    policy_kwargs: dict[str, Any] = {"net_arch": [256, 256]}
+    policy_kwargs: dict[str, Any] = {"net_arch": [128, 128]}
     if kind == "tqc":
         policy_kwargs |= {"n_critics": 2, "n_quantiles": 25}
         kwargs.setdefault("top_quantiles_to_drop_per_net", 2)
