@@ -271,15 +271,61 @@ def write_table_provenance(
 
 
 def log_to(path: str | os.PathLike[str], level: int = logging.INFO) -> None:
-    """Send the root logger (and Python warnings) to the file ``path``, for a workflow job."""
+    """Send the root logger (and Python warnings) to the file ``path``, for a workflow job.
+
+    Every attempt is kept. Snakemake deletes a job's log before each attempt
+    (a retry, the next slice of an expert), so the lines go, appended, both to
+    ``path`` and to ``{path}.history``, which Snakemake does not know about;
+    each attempt starts with a header line (start time, host, pid, Slurm job
+    id). At exit, also after SIGTERM (Slurm's time limit, ``scancel``, a
+    preemption), the attempt appends a row to ``{path}.attempts.tsv`` (start,
+    end, wall seconds, Slurm job id): Snakemake's benchmark file covers the
+    last, successful attempt only, and ``benchmarks/job_times.py`` sums these.
+    """
+    import atexit
+    import signal
+    import socket
+    import time
+    from datetime import UTC, datetime
+
     Path(path).parent.mkdir(parents=True, exist_ok=True)
-    handler = logging.FileHandler(path, mode="w")
-    handler.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(name)s: %(message)s"))
+    start, job = time.time(), os.environ.get("SLURM_JOB_ID", "")
+    stamp = datetime.fromtimestamp(start, UTC).strftime("%Y-%m-%dT%H:%M:%SZ")
+    header = (
+        f"==== attempt started {stamp} on {socket.gethostname()}, pid {os.getpid()}"
+        + (f", Slurm job {job}" if job else "")
+        + " ===="
+    )
     root = logging.getLogger()
-    root.addHandler(handler)
+    for target in (os.fspath(path), f"{os.fspath(path)}.history"):
+        with open(target, "a") as handle:
+            handle.write(header + "\n")
+        handler = logging.FileHandler(target, mode="a")
+        handler.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(name)s: %(message)s"))
+        root.addHandler(handler)
     root.setLevel(level)
     logging.captureWarnings(True)
     sys.excepthook = _log_uncaught
+
+    def record_attempt() -> None:
+        end = time.time()
+        table = Path(f"{os.fspath(path)}.attempts.tsv")
+        new = not table.exists()
+        with open(table, "a") as handle:
+            if new:
+                handle.write("start\tend\ts\tslurm_job_id\thost\tpid\n")
+            handle.write(
+                f"{stamp}\t{datetime.fromtimestamp(end, UTC).strftime('%Y-%m-%dT%H:%M:%SZ')}"
+                f"\t{end - start:.2f}\t{job}\t{socket.gethostname()}\t{os.getpid()}\n"
+            )
+
+    def terminated(signum: int, frame: Any) -> None:
+        logging.getLogger("cpd").error("terminated (signal %d)", signum)
+        raise SystemExit(128 + signum)  # unwinds: finally blocks and atexit run
+
+    atexit.register(record_attempt)
+    if signal.getsignal(signal.SIGTERM) is signal.SIG_DFL:
+        signal.signal(signal.SIGTERM, terminated)
 
 
 def _log_uncaught(kind: type[BaseException], error: BaseException, trace: Any) -> None:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import csv
+import importlib.util
 import os
 import subprocess
 import sys
@@ -12,7 +14,7 @@ from typing import Any
 
 import pytest
 import torch
-from conftest import SMOKE, SMOKE_RESULTS, copy_workflow, snakemake, tiny_config
+from conftest import REPO, SMOKE, SMOKE_RESULTS, copy_workflow, snakemake, tiny_config
 
 from cpd.cluster import (
     SLICE_ENV,
@@ -294,3 +296,66 @@ def test_the_profile_refuses_before_submitting_jobs_over_max_time(tmp_path: Path
     assert "    train_expert:\n      runtime: 720" in output
     first = next(line for line in output.splitlines() if line.startswith("cpd: "))
     assert first.startswith(f"cpd: config config.yaml + workflow/configs/paper.yaml + {SMOKE};")
+
+
+ATTEMPT = textwrap.dedent(
+    """
+    import logging, os, signal, sys, time
+    from cpd.provenance import log_to
+    log_to(sys.argv[1])
+    logging.getLogger("cpd").info("attempt %s", sys.argv[2])
+    if sys.argv[2] == "term":
+        os.kill(os.getpid(), signal.SIGTERM)
+        time.sleep(30)
+    """
+)
+
+
+def load_job_times() -> Any:
+    spec = importlib.util.spec_from_file_location("job_times", REPO / "benchmarks" / "job_times.py")
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    sys.modules["job_times"] = module  # dataclasses look their module up
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_logs_and_times_keep_every_attempt(tmp_path: Path) -> None:
+    logs = tmp_path / "logs"
+    log = logs / "train_expert" / "cube" / "seed0.log"
+    codes = []
+    for attempt, job in (("one", "11"), ("term", "12"), ("three", None)):
+        log.unlink(missing_ok=True)  # as Snakemake does before each attempt
+        env = {k: v for k, v in os.environ.items() if k != "SLURM_JOB_ID"}
+        run = subprocess.run(
+            [sys.executable, "-c", ATTEMPT, str(log), attempt],
+            env=env if job is None else {**env, "SLURM_JOB_ID": job},
+            timeout=60,
+            check=False,
+        )
+        codes.append(run.returncode)
+    assert codes == [0, 128 + 15, 0]  # SIGTERM unwinds and exits, recording its attempt
+    assert log.read_text().count("==== attempt started") == 1 and "attempt three" in log.read_text()
+    history = Path(f"{log}.history").read_text()
+    assert history.count("==== attempt started") == 3
+    assert ", Slurm job 11 ====" in history and ", Slurm job 12 ====" in history
+    assert "terminated (signal 15)" in history and "attempt one" in history
+    with open(f"{log}.attempts.tsv", newline="") as handle:
+        rows = list(csv.DictReader(handle, delimiter="\t"))
+    assert [row["slurm_job_id"] for row in rows] == ["11", "12", ""]
+
+    # The benchmark (last attempt only) is replaced by the sum of the attempts;
+    # an attempt killed before it could write its row is counted apart.
+    benchmark = logs / "benchmarks" / "train_expert" / "cube" / "seed0.tsv"
+    benchmark.parent.mkdir(parents=True)
+    benchmark.write_text("s\tcpu_time\n1.0\t1.0\n")
+    other = logs / "benchmarks" / "sample_demos" / "cube.tsv"
+    other.parent.mkdir(parents=True)
+    other.write_text("s\tcpu_time\n5.0\t5.0\n")
+    with open(f"{log}.history", "a") as handle:
+        handle.write("==== attempt started 2026-01-01T00:00:00Z on node, pid 1 ====\n")
+    times = load_job_times().job_times(logs / "benchmarks")
+    expert = times["train_expert"]["cube/seed0"]
+    assert expert.attempts == 3 and expert.unrecorded == 1
+    assert expert.seconds == pytest.approx(sum(float(row["s"]) for row in rows))
+    assert times["sample_demos"]["cube"].seconds == 5.0
