@@ -1,21 +1,31 @@
-# Paper scale on a SLURM cluster (snakemake-executor-plugin-slurm):
-#   snakemake --profile workflow/profiles/slurm
-# Add the partition and account of your cluster on the command line, e.g.
-#   --default-resources slurm_partition=cpu slurm_account=myproject
-# Expert jobs checkpoint after every PPO update, so a preempted or timed-out job
-# that is requeued or rerun resumes where it stopped.
+# Paper scale on a SLURM cluster (snakemake-executor-plugin-slurm), see docs/cluster.md:
+#   snakemake --profile workflow/profiles/slurm \
+#       --configfile workflow/configs/paper.yaml site.yaml \
+#       --default-resources slurm_partition=cpu slurm_account=myproject
+# Name the config explicitly: a --configfile on the command line replaces the
+# configfile below instead of adding to it (the run's first line says which
+# files it merged, and warns when paper.yaml is missing). A --default-resources
+# on the command line replaces the whole default-resources below, and a
+# --set-resources the whole set-resources: change runtimes here (or in a copy).
+# Before submitting anything, the workflow compares every job's runtime with
+# its partition's MaxTime (sinfo) and refuses, naming the rules and the fix.
 executor: slurm
 configfile: workflow/configs/paper.yaml
 jobs: 200
 latency-wait: 60
-retries: 2
+# 5 attempts: an expert trains in slices of its runtime (24 h below), each
+# resuming from the last checkpoint, and needs 2 of them at the CPU times
+# measured below (4 at the slowest wall time measured); the rest are for
+# failures. Every rule gets them: a rule that
+# fails for good is tried 5 times (the short ones cost minutes).
+retries: 4
 rerun-incomplete: true
 printshellcmds: true
 slurm-requeue: true
 cores: 1
-# Every rule has its runtime (minutes) and memory (MB) below, so a
+# Every rule has its runtime (minutes) and memory (MB) under set-resources, so a
 # --default-resources on the command line (partition, account), which replaces
-# this whole mapping, loses nothing.
+# this whole mapping, loses nothing (tests/test_slurm_profile.py checks it).
 default-resources:
   runtime: 60
   mem_mb: 2000
@@ -25,25 +35,33 @@ set-threads:
   train_expert: 1
   sample_demos: 1
   record_rollout: 1
-# Runtimes: the paper scale's expected time per job (README "Running on Slurm")
-# with a margin of 1.8x or more; a job that still runs out resumes (experts) or
-# restarts (the rest) on one of the 2 retries. Default scale, measured on 2 busy
-# cores: an expert of 200k PPO steps 19-22 min, 500 demonstration episodes
-# 3-4.5 min, a continual run 1-3.5 min (dt 0.001 s, 20 solver iterations). The
-# paper's dt 0.0002 s is 4.8-5.5x slower per environment step (2.2x against
-# 0.0004 s, which is 2.2-2.5x slower than 0.001 s).
+# Runtimes: the paper scale's time per job, measured at its physics (substep
+# 0.0002 s, 50 solver iterations, snapshot resets) on 2 shared cores (load 4-6,
+# so wall times are 1.3-2.9x the CPU times; a dedicated cluster core should be
+# near the CPU time):
+#   PPO step, with its share of the update (one update of 5 x 400 steps, 10
+#   epochs of batches of 100, as the paper's 5 x 20000): CPU 19.0 ms (cube),
+#   24.0 (rect), 23.6-26.1 (cross), 26.6 (bunny), 29.1 (teddy); wall here
+#   25.6-30.8 ms (cube) to 38.6-77.3 (bunny).
+#   Evaluation episode (reset + 100 steps): CPU 1.4-1.6 s (unseen cylinder,
+#   plank) to 1.6-2.8 s (cube to teddy); wall here 2.3-4.2 s.
 set-resources:
   train_expert:
-    # 20x the steps at 4.8-5.5x the cost per step: 31-40 h (50 h if 0.0004 s
-    # is 3.1x slower than the fast preset); 72 h requested. A partition with a
-    # lower MaxTime: set runtime to it, the retries resume from the checkpoint.
+    # 4e6 steps: 21 h (cube) to 32 h (teddy) of CPU; 28-86 h wall under this
+    # machine's load. Requested: slices of 24 h (most partitions allow it), each
+    # stopping after a checkpoint when the next update (100k steps, 32-48 min
+    # of CPU) would not fit, so a slice trains at least 24 h - 66 min; the 5
+    # attempts give an expert 115 h: 3.5x the slowest CPU time, 1.3x the
+    # slowest wall time measured here. With a partition that allows 72 h, 4320
+    # here trains each expert in one job.
     # Memory: 0.39 GB peak RSS at smoke scale, plus ~0.1 GB of rollout buffer
     # (5 x 20000 observations) and 4 more environments; 3 GB lets 32 experts
     # share a 128 GB node.
-    runtime: 4320
+    runtime: 1440
     mem_mb: 3000
   sample_demos:
-    # 1000 episodes (2x) at 4.8-5.5x: 30-50 min.
+    # 1000 episodes of 1.6-2.8 s CPU (2.3-4.2 s wall here): 26-46 min of CPU,
+    # 38-70 min wall here; 2.6x the slowest.
     runtime: 180
     mem_mb: 4000
   # 5 x 1000 demonstration episodes (500k transitions, ~0.5 GB of observations):
@@ -58,6 +76,12 @@ set-resources:
   distill_joint:
     runtime: 240
     mem_mb: 8000
+  score_unseen:
+    # 145 policies (5 experts, 140 final students) x 2 unseen objects x 1
+    # episode: 290 episodes of 1.4-1.6 s CPU (2.8-3.3 s wall here), 7-8 min of
+    # CPU, 14-16 min wall here; 3.8x the slowest.
+    runtime: 60
+    mem_mb: 2000
   # Short jobs (seconds to a few minutes each), run in groups (below).
   select_expert:
     runtime: 5
