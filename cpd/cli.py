@@ -93,6 +93,20 @@ def _cache_prune(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cache_verify(args: argparse.Namespace) -> int:
+    from cpd.cache import CACHE_ENV, OutputCache
+
+    cache = OutputCache.from_environment()
+    if cache is None:
+        print(f"cpd cache: the cache is off (${CACHE_ENV}=off)")
+        return 0
+    checked, bad = cache.verify(remove=args.remove)
+    for entry, problem in bad:
+        print(f"bad entry {entry}: {problem}{' (removed)' if args.remove else ''}")
+    print(f"{cache.directory}: {checked} entries checked, {len(bad)} bad")
+    return 1 if bad and not args.remove else 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="cpd",
@@ -148,11 +162,19 @@ def build_parser() -> argparse.ArgumentParser:
     prune = cache_commands.add_parser(
         "prune",
         help="delete entries not used for a while",
-        description="Delete cache "
-        "entries not restored or stored for --older-than days (0: everything).",
+        description="Delete cache entries not restored or stored for --older-than days "
+        "(0: everything), and partial entries that killed writers left.",
     )
     prune.add_argument("--older-than", type=float, required=True, metavar="DAYS")
     prune.set_defaults(run=_cache_prune)
+    check_cache = cache_commands.add_parser(
+        "verify",
+        help="re-hash every entry",
+        description="Re-hash every cache entry's files against the sha256 it recorded; "
+        "exit 1 if any differs (unless --remove deleted them).",
+    )
+    check_cache.add_argument("--remove", action="store_true", help="delete the bad entries")
+    check_cache.set_defaults(run=_cache_verify)
     return parser
 
 

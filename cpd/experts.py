@@ -39,6 +39,7 @@ from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv
 
 from cpd.cluster import ExpertLock, slice_callback
+from cpd.codehash import environment
 from cpd.config import PhysicsConfig, PPOConfig
 from cpd.evaluate import make_env, run_episodes
 from cpd.provenance import Provenance, atomic_path, config_hash, sha256_file, write_json
@@ -139,8 +140,8 @@ class Checkpoints:
 
     ``latest.json`` names the newest complete checkpoint and is replaced
     atomically, so a job killed while saving still finds the previous one.
-    A checkpoint whose fingerprint (hash of the settings and code) differs from
-    the current job's is ignored: changed settings must not resume old work.
+    A checkpoint whose fingerprint (hash of the settings, code and environment)
+    differs from the current job's is ignored: changed settings must not resume old work.
     """
 
     def __init__(self, directory: Path, fingerprint: str) -> None:
@@ -408,6 +409,7 @@ def train_expert(
             "code": provenance.code_hash,
             "object": object_name,
             "seed": seed,
+            "environment": environment(),
         }
     )
     checkpoints = Checkpoints(checkpoint_dir, fingerprint)

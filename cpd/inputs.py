@@ -3,16 +3,20 @@
 A consumer that finds an input corrupt moves it aside (``NAME.corrupt``, kept
 for inspection) and fails with a message naming the file and the rule that
 makes it: the next ordinary Snakemake command then finds the input missing and
-rebuilds it and what depends on it. A file that cannot be read for lack of
-permission is reported as such and left alone.
+rebuilds it and what depends on it. If the output cache holds the same bytes
+(the file was restored from it), that entry is set aside too, so the rebuild
+computes instead of restoring the bad file again. A file that cannot be read
+for lack of permission is reported as such and left alone.
 """
 
 from __future__ import annotations
 
 import os
+import zipfile
 from pathlib import Path
 from typing import Any
 
+from cpd.cache import OutputCache
 from cpd.provenance import sha256_file
 
 
@@ -28,13 +32,23 @@ def _check_readable(path: Path) -> None:
 
 
 def quarantine(path: str | os.PathLike[str], problem: str, producer: str) -> CorruptInputError:
-    """Move ``path`` aside and return the error to raise (the caller raises it)."""
+    """Move ``path`` (and any cache entry holding its bytes) aside; return the error to raise."""
     path = Path(path)
     aside = path.with_name(path.name + ".corrupt")
-    os.replace(path, aside)
+    try:
+        digest = sha256_file(path)
+        os.replace(path, aside)
+    except FileNotFoundError:  # a concurrent job read the same file and moved it first
+        return CorruptInputError(
+            f"{path}: {problem}. Another job moved it to {aside} already; run the same "
+            f"snakemake command again to rebuild it (rule {producer})."
+        )
+    cache = OutputCache.from_environment()
+    entries = cache.discard_holding(digest) if cache is not None else []
+    from_cache = "".join(f" It came from cache entry {e.name}, moved to {e}." for e in entries)
     return CorruptInputError(
-        f"{path}: {problem}. Moved to {aside}; run the same snakemake command again to "
-        f"rebuild it (rule {producer}) and everything made from it."
+        f"{path}: {problem}. Moved to {aside}.{from_cache} Run the same snakemake command "
+        f"again to rebuild it (rule {producer}) and everything made from it."
     )
 
 
@@ -55,6 +69,23 @@ def load_model(
     except Exception as error:
         problem = f"not a readable model ({type(error).__name__}: {error})"
         raise quarantine(path, problem, producer) from error
+
+
+def check_model_archive(path: str | os.PathLike[str], producer: str) -> None:
+    """Check that a saved model is an intact zip archive (every member's CRC), cheaply.
+
+    For a consumer that only copies a model: it needs no torch to find a
+    truncated or bit-flipped file and set it aside where its producer rebuilds it.
+    """
+    path = Path(path)
+    _check_readable(path)
+    try:
+        with zipfile.ZipFile(path) as archive:
+            damaged = archive.testzip()
+    except (zipfile.BadZipFile, OSError, EOFError) as error:
+        raise quarantine(path, f"not a readable model ({error})", producer) from None
+    if damaged is not None:
+        raise quarantine(path, f"not a readable model (member {damaged} is damaged)", producer)
 
 
 def load_checked_demos(path: str | os.PathLike[str]) -> Any:

@@ -22,9 +22,6 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any
 
-PACKAGE_ROOT = Path(__file__).resolve().parent
-"""The ``cpd`` package directory; code paths are resolved and reported relative to it."""
-
 TRACKED_PACKAGES = (
     "cpd",
     "numpy",
@@ -66,36 +63,6 @@ def config_hash(section: Any) -> str:
     """Hex sha256 of a config section, independent of key order."""
     text = json.dumps(canonical(section), sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(text.encode()).hexdigest()
-
-
-def code_files(modules: Iterable[str], root: Path = PACKAGE_ROOT) -> list[Path]:
-    """The Python files behind ``modules``, each a file or a package directory under ``root``.
-
-    ``modules`` are paths relative to the package, e.g. ``"sim"`` (every ``.py``
-    below ``cpd/sim``) or ``"experts.py"``; a missing one is an error, so a
-    renamed module cannot silently drop out of a stage's hash.
-    """
-    files: set[Path] = set()
-    for module in modules:
-        path = root / module
-        if path.is_dir():
-            files.update(p for p in path.rglob("*.py") if "__pycache__" not in p.parts)
-        elif path.is_file():
-            files.add(path)
-        else:
-            raise FileNotFoundError(f"code hash: no module {module!r} under {root}")
-    return sorted(files)
-
-
-def code_hash(modules: Iterable[str], root: Path = PACKAGE_ROOT) -> str:
-    """Hex sha256 over the relative paths and contents of the files behind ``modules``."""
-    digest = hashlib.sha256()
-    for path in code_files(modules, root):
-        digest.update(path.relative_to(root).as_posix().encode())
-        digest.update(b"\0")
-        digest.update(path.read_bytes())
-        digest.update(b"\0")
-    return digest.hexdigest()
 
 
 def package_versions(names: Iterable[str] = TRACKED_PACKAGES) -> dict[str, str]:

@@ -53,16 +53,21 @@ def workflow_copy(tmp_path: Path) -> Path:
 
 
 def snakemake(
-    directory: Path, *args: str, timeout: float = 120, cache: Path | str = "off"
+    directory: Path,
+    *args: str,
+    timeout: float = 120,
+    cache: Path | str = "off",
+    env: Mapping[str, str] | None = None,
 ) -> subprocess.CompletedProcess:
     """Run Snakemake in ``directory``; stdout and stderr together in ``.stdout``.
 
     The output cache is off unless ``cache`` names one: a test that builds
-    results must compute them, not find them in the user's cache.
+    results must compute them, not find them in the user's cache. ``env`` adds
+    environment variables.
     """
     return subprocess.run(
         [*SNAKEMAKE, *args],
-        env={**os.environ, CACHE_ENV: str(cache)},
+        env={**os.environ, CACHE_ENV: str(cache), **(env or {})},
         cwd=directory,
         stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT,

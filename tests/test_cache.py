@@ -2,79 +2,303 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
+import shutil
 import time
 from pathlib import Path
 
 import pytest
 import yaml
-from conftest import SMOKE, SMOKE_RESULTS, copy_workflow, snakemake
+from conftest import REPO, SMOKE, SMOKE_RESULTS, copy_workflow, snakemake
 
-from cpd.cache import OutputCache, job_key
+from cpd.cache import CACHE_ENV, OutputCache, job_key
+from cpd.inputs import quarantine
 
 TABLE = f"{SMOKE_RESULTS}/tables/cpd_M100.csv"
 
 
-def test_key_depends_on_settings_and_input_bytes_not_on_paths(tmp_path: Path) -> None:
+ENV = {"python": "3.11.9", "packages": {"torch": "2.13.0"}}
+
+
+def _key(params=None, inputs=(), outputs=None, env=ENV, run="0") -> str:
+    params = {"lr": 1.0} if params is None else params
+    outputs = {"scores": "cpd/run0/scores.csv"} if outputs is None else outputs
+    return job_key("distill", {"run": run}, params, {"demos": list(inputs)}, outputs, env)
+
+
+def test_key_depends_on_settings_inputs_outputs_and_environment(tmp_path: Path) -> None:
     a, b = tmp_path / "a.bin", tmp_path / "elsewhere" / "b.bin"
     b.parent.mkdir()
     a.write_bytes(b"demos")
     b.write_bytes(b"demos")
-    key = job_key("distill", {"run": "0"}, {"lr": 1.0, "checkpoint_dir": "r/a.ckpt"}, [a])
-    assert key == job_key("distill", {"run": "0"}, {"lr": 1.0, "checkpoint_dir": "s/b.ckpt"}, [b])
-    assert key != job_key("distill", {"run": "0"}, {"lr": 0.5}, [a])
-    assert key != job_key("distill", {"run": "1"}, {"lr": 1.0}, [a])
+    key = _key({"lr": 1.0, "checkpoint_dir": "r/a.ckpt"}, [a])
+    assert key == _key({"lr": 1.0, "checkpoint_dir": "s/b.ckpt"}, [b])  # paths are not content
+    assert key != _key({"lr": 0.5}, [a])
+    assert key != _key(inputs=[a], run="1")
+    assert key != _key(inputs=[a], outputs={"scores": "cpd/run0/other.csv"})
+    assert key != _key(inputs=[a], env={**ENV, "packages": {"torch": "2.14.0"}})
+    assert key != _key(inputs=[a], env={**ENV, "python": "3.11.10"})
     b.write_bytes(b"other")
-    assert key != job_key("distill", {"run": "0"}, {"lr": 1.0}, [b])
+    assert key != _key({"lr": 1.0}, [b])
 
 
-def test_store_restore_and_prune(tmp_path: Path) -> None:
+def _outputs(tmp_path: Path) -> tuple[dict[str, Path], dict[str, str]]:
+    out = tmp_path / "out"
+    out.mkdir(exist_ok=True)
+    (out / "scores.csv").write_text("score\n1\n")
+    (out / "scores.json").write_text("{}\n")
+    outputs = {"scores": out / "scores.csv", "meta": out / "scores.json"}
+    return outputs, {"scores": "experts/cube/scores.csv", "meta": "experts/cube/scores.json"}
+
+
+def test_store_restore_by_name_and_prune(tmp_path: Path) -> None:
     cache = OutputCache(tmp_path / "cache")
-    out = tmp_path / "out" / "model.zip"
-    out.parent.mkdir()
-    out.write_bytes(b"weights")
-    assert not cache.restore("ab" * 32, [out])
-    cache.store("ab" * 32, [out], "train_expert")
-    out.unlink()
-    assert cache.restore("ab" * 32, [out]) and out.read_bytes() == b"weights"
+    outputs, names = _outputs(tmp_path)
+    key = "ab" * 32
+    assert not cache.restore(key, outputs, names)
+    assert cache.store(key, outputs, names, "evaluate_expert")
+    assert not cache.store(key, outputs, names, "evaluate_expert")  # published already
+    for path in outputs.values():
+        path.unlink()
+    assert cache.restore(key, outputs, names)
+    assert outputs["scores"].read_text() == "score\n1\n" and outputs["meta"].read_text() == "{}\n"
+    swapped = {"scores": outputs["meta"], "meta": outputs["scores"]}
+    swapped_names = {"scores": names["meta"], "meta": names["scores"]}
+    assert not cache.restore(key, swapped, swapped_names)  # names checked: a miss, entry aside
+    assert cache.verify() == (0, [])
     assert cache.prune(older_than_days=1) == (0, 0)
-    removed, freed = cache.prune(older_than_days=-1)
-    assert removed == 1 and freed > len(b"weights")
-    assert not cache.restore("ab" * 32, [out])
+    removed, freed = cache.prune(older_than_days=-1)  # the set-aside entry
+    assert removed == 1 and freed > 0
+
+
+def test_an_altered_entry_is_a_miss_and_is_set_aside(tmp_path: Path) -> None:
+    cache = OutputCache(tmp_path / "cache")
+    outputs, names = _outputs(tmp_path)
+    key = "cd" * 32
+    cache.store(key, outputs, names, "evaluate_expert")
+    stored = cache.entry(key) / "files" / names["scores"]
+    stored.write_text("score\n2\n")
+    checked, bad = cache.verify()
+    assert checked == 1 and "sha256 differs" in bad[0][1] and "scores.csv" in bad[0][1]
+    assert not cache.restore(key, outputs, names)
+    assert outputs["scores"].read_text() == "score\n1\n"  # untouched
+    assert not cache.entry(key).exists() and list((cache.directory / "corrupt").iterdir())
+    assert cache.store(key, outputs, names, "evaluate_expert")  # fresh outputs replace it
+    assert cache.restore(key, outputs, names)
+
+
+def test_verify_remove_and_prune_of_a_killed_writer(tmp_path: Path) -> None:
+    cache = OutputCache(tmp_path / "cache")
+    outputs, names = _outputs(tmp_path)
+    cache.store("ef" * 32, outputs, names, "train_expert")
+    (cache.entry("ef" * 32) / "files" / names["meta"]).unlink()
+    assert cache.verify(remove=True)[1] and not cache.entry("ef" * 32).exists()
+    # Named like a store's partial directory, by a pid above Linux's pid_max (never alive).
+    partial = cache.directory / "12" / f".{'12' * 32}.999999999.x1y2"
+    (partial / "files").mkdir(parents=True)
+    (partial / "files" / "best_model.zip").write_bytes(b"half")
+    removed, freed = cache.prune(older_than_days=0)
+    assert removed == 1 and freed == 4 and not partial.exists()
+
+
+def test_a_corrupt_input_from_the_cache_takes_its_entry_with_it(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    cache = OutputCache(tmp_path / "cache")
+    monkeypatch.setenv(CACHE_ENV, str(cache.directory))
+    outputs, names = _outputs(tmp_path)
+    cache.store("aa" * 32, outputs, names, "evaluate_expert")
+    error = quarantine(outputs["scores"], "not a table", "evaluate_expert")
+    assert str(outputs["scores"]) in str(error) and "aa" * 32 in str(error)
+    assert not cache.entry("aa" * 32).exists() and not outputs["scores"].exists()
+    assert (outputs["scores"].parent / "scores.csv.corrupt").exists()
+
+
+# ---- Drills on the real workflow (smoke config, a cache in a temporary directory) ----
+
+EXPERT_SCORES = f"{SMOKE_RESULTS}/experts/cube/scores.csv"
 
 
 def _restored(directory: Path) -> int:
     return sum("restored" in p.read_text() for p in (directory / "logs").rglob("*.log"))
 
 
+def build(directory: Path, target: str, cache: Path | str, *configs: str, env=None):
+    args = [arg for c in (SMOKE, *configs) for arg in ("--configfile", c)]
+    result = snakemake(directory, "-j2", target, *args, timeout=1500, cache=cache, env=env)
+    assert result.returncode == 0, result.stdout[-4000:]
+    return result
+
+
+def entry_of(cache: Path, output: str) -> Path:
+    """The one cache entry holding the output named ``output`` (relative to results_dir)."""
+    found = [
+        marker.parent
+        for marker in cache.glob("*/*/entry.json")
+        if any(f["path"] == output for f in json.loads(marker.read_text())["files"].values())
+    ]
+    assert len(found) == 1, found
+    return found[0]
+
+
+@pytest.fixture(scope="module")
+def cached(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
+    """(a finished smoke table computed into a fresh cache, that cache)."""
+    cache = tmp_path_factory.mktemp("cache")
+    directory = copy_workflow(tmp_path_factory.mktemp("reference"))
+    build(directory, TABLE, cache)
+    assert _restored(directory) == 0
+    return directory, cache
+
+
+def fresh(tmp_path: Path, name: str = "tree") -> Path:
+    """A new checkout of the workflow, without results."""
+    (tmp_path / name).mkdir()
+    return copy_workflow(tmp_path / name)
+
+
+def same_file(a: Path, b: Path, name: str) -> bool:
+    return (a / name).read_bytes() == (b / name).read_bytes()
+
+
 @pytest.mark.slow
-def test_config_a_then_b_then_a_restores_from_the_cache(tmp_path: Path) -> None:
-    cache = tmp_path / "cache"
-    (tmp_path / "checkout1").mkdir()
-    (tmp_path / "checkout2").mkdir()
-    first = copy_workflow(tmp_path / "checkout1")
-    config_b = yaml.safe_load((first / SMOKE).read_text())
+def test_config_a_then_b_then_a_restores_from_the_cache(cached, tmp_path: Path) -> None:
+    reference, cache = cached
+    directory = fresh(tmp_path)
+    config_b = yaml.safe_load((directory / SMOKE).read_text())
     config_b["distill"]["lr"] = 0.5
-    (first / "b.yaml").write_text(yaml.safe_dump(config_b))
+    (directory / "b.yaml").write_text(yaml.safe_dump(config_b))
+    first = build(directory, TABLE, cache)
+    assert same_file(directory, reference, TABLE)
+    # One console line per restored job: rule, wildcards, entry.
+    assert "cpd cache: train_expert object=cube seed=0: restored 4 outputs from" in first.stdout
+    build(directory, TABLE, cache, "b.yaml")
+    assert not same_file(directory, reference, TABLE)
+    start = time.monotonic()
+    build(directory, TABLE, cache)
+    print(json.dumps({"A_again_s": round(time.monotonic() - start, 1)}))
+    assert same_file(directory, reference, TABLE)
 
-    def build(directory: Path, *configs: str) -> float:
-        start = time.monotonic()
-        args = [arg for c in configs for arg in ("--configfile", c)]
-        result = snakemake(directory, "-j2", TABLE, *args, timeout=1500, cache=cache)
-        assert result.returncode == 0, result.stdout[-4000:]
-        return time.monotonic() - start
 
-    build(first, SMOKE)
-    table_a = (first / TABLE).read_bytes()
-    build(first, SMOKE, "b.yaml")
-    assert (first / TABLE).read_bytes() != table_a
-    again_s = build(first, SMOKE)
-    assert (first / TABLE).read_bytes() == table_a
-    assert _restored(first) > 0
+@pytest.mark.slow
+def test_an_altered_entry_is_set_aside_and_recomputed(cached, tmp_path: Path) -> None:
+    reference, cache = cached
+    scores = "cpd/ReplayBR/M100/kl/run0/scores.csv"
+    entry = entry_of(cache, scores)
+    stored = entry / "files" / scores
+    stored.write_text(stored.read_text().replace("-", "+", 1))  # one character
+    directory = fresh(tmp_path)
+    build(directory, TABLE, cache)
+    assert same_file(directory, reference, TABLE)
+    log = (directory / "logs/smoke/distill_replay/ReplayBR/M100/kl/run0.log").read_text()
+    assert f"cache entry {entry}: {stored}: sha256 differs" in log and "moved to" in log
+    assert (
+        "stored" in log
+        and (entry / "files" / scores).read_bytes()
+        == (reference / SMOKE_RESULTS / scores).read_bytes()
+    )  # the fresh outputs replaced the entry
 
-    second = copy_workflow(tmp_path / "checkout2")  # another checkout, same cache
-    build(second, SMOKE)
-    assert (second / TABLE).read_bytes() == table_a
-    trained = list((second / "logs" / "smoke" / "train_expert").rglob("*.log"))
-    assert trained and all("restored" in p.read_text() for p in trained)
-    print(json.dumps({"second_A_s": round(again_s, 1)}))
+
+@pytest.mark.slow
+def test_swapped_outputs_are_restored_by_name(cached, tmp_path: Path) -> None:
+    reference, cache = cached
+    directory = fresh(tmp_path)
+    common = directory / "workflow/rules/common.smk"
+    text = common.read_text()
+    swapped = text.replace(
+        '    "scores": result("experts/{object}/scores.csv"),\n'
+        '    "meta": result("experts/{object}/scores.json"),\n',
+        '    "meta": result("experts/{object}/scores.json"),\n'
+        '    "scores": result("experts/{object}/scores.csv"),\n',
+    )
+    assert swapped != text
+    common.write_text(swapped)
+    result = build(directory, TABLE, cache)
+    assert "evaluate_expert object=cube: restored" in result.stdout
+    assert same_file(directory, reference, EXPERT_SCORES)
+    assert same_file(directory, reference, TABLE)
+
+
+def _package_copy(tmp_path: Path) -> Path:
+    """A copy of the cpd package that PYTHONPATH puts before the installed one."""
+    site = tmp_path / "site"
+    shutil.copytree(REPO / "cpd", site / "cpd", ignore=shutil.ignore_patterns("__pycache__"))
+    shutil.copytree(REPO / "workflow" / "schemas", site / "workflow" / "schemas")  # cpd.config's
+    return site
+
+
+@pytest.mark.slow
+def test_a_changed_module_that_no_list_names_misses(cached, tmp_path: Path) -> None:
+    reference, cache = cached
+    site = _package_copy(tmp_path)
+    config_py = site / "cpd" / "config.py"
+    config_py.write_text(
+        config_py.read_text().replace(
+            "REFERENCE_TIME_STEP = 0.0004", "REFERENCE_TIME_STEP = 0.0005"
+        )
+    )
+    env = {"PYTHONPATH": str(site)}
+    directory = fresh(tmp_path)
+    build(directory, EXPERT_SCORES, cache, env=env)
+    assert _restored(directory) == 0
+    uncached = fresh(tmp_path, "uncached")
+    build(uncached, EXPERT_SCORES, "off", env=env)
+    assert same_file(directory, uncached, EXPERT_SCORES)
+    assert not same_file(directory, reference, EXPERT_SCORES)  # the reference physics moved
+    # A finished tree reruns it too: the rule's code hash is a param.
+    dry = snakemake(reference, "-n", EXPERT_SCORES, "--configfile", SMOKE, env=env)
+    assert "evaluate_expert" in dry.stdout and "Nothing to be done" not in dry.stdout
+
+
+@pytest.mark.slow
+def test_a_changed_package_version_misses(cached, tmp_path: Path) -> None:
+    reference, cache = cached
+    site = tmp_path / "site"
+    (site / "h5py-0.0.0.dist-info").mkdir(parents=True)
+    (site / "h5py-0.0.0.dist-info" / "METADATA").write_text(
+        "Metadata-Version: 2.1\nName: h5py\nVersion: 0.0.0\n"
+    )
+    directory = fresh(tmp_path)
+    build(directory, EXPERT_SCORES, cache, env={"PYTHONPATH": str(site)})
+    assert _restored(directory) == 0
+    assert same_file(directory, reference, EXPERT_SCORES)
+
+
+@pytest.mark.slow
+def test_a_truncated_cached_model_is_a_miss(cached, tmp_path: Path) -> None:
+    reference, cache = cached
+    model = "experts/cube/seed0/best_model.zip"
+    stored = entry_of(cache, model) / "files" / model
+    stored.write_bytes(stored.read_bytes()[:1000])
+    directory = fresh(tmp_path)
+    build(directory, EXPERT_SCORES, cache)
+    assert same_file(directory, reference, EXPERT_SCORES)
+    assert same_file(directory, reference, f"{SMOKE_RESULTS}/experts/cube/selected.json")
+
+
+@pytest.mark.slow
+def test_a_model_stored_corrupt_is_named_with_its_entry_then_rebuilt(
+    cached, tmp_path: Path
+) -> None:
+    """Bytes that were bad when stored pass the entry's own check: the consumer's checked
+    read finds them, names file and entry, and sets both aside."""
+    reference, cache = cached
+    selection = reference / SMOKE_RESULTS / "experts/cube/selected.json"
+    model = f"experts/cube/seed{json.loads(selection.read_text())['seed']}/best_model.zip"
+    entry = entry_of(cache, model)
+    record = json.loads((entry / "entry.json").read_text())
+    stored = entry / "files" / model
+    stored.write_bytes(b"\0" * 100)
+    name = next(n for n, f in record["files"].items() if f["path"] == model)
+    record["files"][name]["sha256"] = hashlib.sha256(stored.read_bytes()).hexdigest()
+    (entry / "entry.json").write_text(json.dumps(record))
+    directory = fresh(tmp_path)
+    failed = snakemake(directory, "-j2", EXPERT_SCORES, "--configfile", SMOKE, cache=cache)
+    assert failed.returncode != 0
+    log = (directory / "logs/smoke/select_expert/cube.log").read_text()
+    path = f"{SMOKE_RESULTS}/{model}"
+    assert f"{path}: not a readable model" in log and f"cache entry {entry.name}" in log
+    assert not entry.exists() and (directory / f"{path}.corrupt").exists()
+    build(directory, EXPERT_SCORES, cache)
+    assert same_file(directory, reference, EXPERT_SCORES)

@@ -12,11 +12,8 @@ from pathlib import Path
 import pytest
 
 from cpd.provenance import (
-    PACKAGE_ROOT,
     atomic_path,
     canonical,
-    code_files,
-    code_hash,
     config_hash,
     make_provenance,
     package_versions,
@@ -24,39 +21,6 @@ from cpd.provenance import (
     write_json,
     write_manifest,
 )
-
-
-@pytest.fixture
-def package(tmp_path: Path) -> Path:
-    root = tmp_path / "pkg"
-    (root / "sim" / "__pycache__").mkdir(parents=True)
-    (root / "sim" / "env.py").write_text("STEPS = 100\n")
-    (root / "sim" / "__pycache__" / "env.cpython-311.pyc").write_bytes(b"\0junk")
-    (root / "experts.py").write_text("LR = 1e-3\n")
-    (root / "demos.py").write_text("N = 1\n")
-    return root
-
-
-def test_code_hash_follows_exactly_the_named_modules(package: Path) -> None:
-    before = code_hash(["sim", "experts.py"], package)
-    (package / "demos.py").write_text("N = 2\n")
-    (package / "sim" / "__pycache__" / "env.cpython-311.pyc").write_bytes(b"other")
-    assert code_hash(["sim", "experts.py"], package) == before
-    (package / "sim" / "env.py").write_text("STEPS = 200\n")
-    assert code_hash(["sim", "experts.py"], package) != before
-
-
-def test_code_hash_sees_new_files_and_rejects_missing_modules(package: Path) -> None:
-    before = code_hash(["sim"], package)
-    (package / "sim" / "scene.py").write_text("")
-    assert code_hash(["sim"], package) != before
-    assert [p.name for p in code_files(["sim"], package)] == ["env.py", "scene.py"]
-    with pytest.raises(FileNotFoundError, match=r"record\.py"):
-        code_hash(["record.py"], package)
-
-
-def test_real_package_stages_hash() -> None:
-    assert len(code_hash(["sim", "experts.py", "evaluate.py"], PACKAGE_ROOT)) == 64
 
 
 def test_config_hash_ignores_key_order() -> None:

@@ -176,3 +176,12 @@ def get_object(name: str) -> ObjectSpec:
     except KeyError:
         valid = ", ".join((*OBJECT_NAMES, *VARIANTS, *UNSEEN))
         raise ValueError(f"unknown object {name!r}; valid objects: {valid}") from None
+
+
+def data_files() -> list[str]:
+    """Every mesh file an object of the catalog, its variants or the unseen objects reads.
+
+    Their bytes are part of the environment a result was made in (cache keys).
+    """
+    specs = (*CATALOG.values(), *VARIANTS.values(), *UNSEEN.values())
+    return sorted({spec.mesh_path(part) for spec in specs for part in spec.parts if part.mesh_file})

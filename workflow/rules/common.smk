@@ -1,11 +1,13 @@
 # Shared by every stage: the typed config, per-stage code hashes, the paths of
 # every artifact (built here only), and input functions.
 
+from pathlib import Path
 from types import SimpleNamespace
 
 from cpd.config import Config
 from cpd.continual import relevant_distill_settings
-from cpd.provenance import canonical, code_hash, set_aside_stale
+from cpd.codehash import rule_code
+from cpd.provenance import canonical, set_aside_stale
 
 
 # Cross-field checks the schema cannot express (e.g. PPO budgets in whole
@@ -33,27 +35,15 @@ wildcard_constraints:
     run=r"\d+",
 
 
-# The cpd modules (relative to cpd/) that each stage executes. Their hash is a
-# param of the stage's rules, so editing a module reruns exactly the stages that
-# run it, and their descendants through the files they make.
-STAGE_MODULES = {
-    "experts": ["sim", "experts.py", "evaluate.py", "provenance.py"],
-    "select": ["experts.py", "provenance.py"],
-    "demos": ["sim", "experts.py", "evaluate.py", "demos.py", "inputs.py", "provenance.py"],
-    "record": ["sim", "record.py", "inputs.py", "provenance.py"],
-    "manifest": ["provenance.py"],
-    "distill": [
-        "sim", "evaluate.py", "experts.py", "demos.py", "distill", "continual.py", "inputs.py",
-        "provenance.py",
-    ],
-    "evaluate_expert": ["sim", "evaluate.py", "experts.py", "continual.py", "inputs.py", "provenance.py"],
-    "tables": ["continual.py", "tables.py", "html.py", "provenance.py"],
-    "figures": ["continual.py", "tables.py", "figures.py", "provenance.py"],
-    "unseen": ["sim", "evaluate.py", "inputs.py", "generalisation.py", "tables.py", "html.py"],
-    "paper": ["continual.py", "paper.py", "findings.py", "html.py", "data/paper_results.csv"],
-    "experts_table": ["expert_table.py", "paper.py", "tables.py", "html.py", "provenance.py", "data/paper_results.csv"],
-}
-CODE = {stage: code_hash(modules) for stage, modules in STAGE_MODULES.items()}
+WORKFLOW_DIR = Path(workflow.basedir) / "workflow"
+
+
+def code_of(rule_name):
+    """The hash of what a rule executes (its text, script and the cpd modules the script
+    imports; see cpd.codehash). A rule param, so editing any of them reruns exactly the
+    rules that run it, and their descendants through the files they make."""
+    return rule_code(rule_name, WORKFLOW_DIR)
+
 
 # The config sections, key order normalised so that reordering a YAML file
 # reruns nothing (Snakemake compares params by repr).

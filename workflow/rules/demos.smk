@@ -10,7 +10,7 @@ rule sample_demos:
     params:
         demos=SECTION["demos"],
         physics=SECTION["physics"],
-        code=CODE["demos"],
+        code=code_of("sample_demos"),
     log:
         log_path("sample_demos", "{object}"),
     benchmark:

@@ -19,7 +19,7 @@ rule distill_replay:
         distill=distill_params,
         eval=SECTION["eval"],
         physics=SECTION["physics"],
-        code=CODE["distill"],
+        code=code_of("distill_replay"),
     log:
         log_path("distill", "{strategy}/M{M}/{loss}/run{run}"),
     benchmark:
@@ -49,7 +49,7 @@ rule distill_baseline:
         distill=distill_params,
         eval=SECTION["eval"],
         physics=SECTION["physics"],
-        code=CODE["distill"],
+        code=code_of("distill_baseline"),
     log:
         log_path("distill", "{strategy}/{loss}/run{run}"),
     benchmark:
@@ -77,7 +77,7 @@ rule distill_joint:
         distill=relevant_distill_settings("Joint", SECTION["distill"]),
         eval=SECTION["eval"],
         physics=SECTION["physics"],
-        code=CODE["distill"],
+        code=code_of("distill_joint"),
     log:
         log_path("distill", "Joint/{loss}/run{run}"),
     benchmark:
@@ -100,7 +100,7 @@ rule evaluate_expert:
     params:
         eval=SECTION["eval"],
         physics=SECTION["physics"],
-        code=CODE["evaluate_expert"],
+        code=code_of("evaluate_expert"),
     log:
         log_path("evaluate_expert", "{object}"),
     benchmark:

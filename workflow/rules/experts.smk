@@ -9,7 +9,7 @@ rule train_expert:
     params:
         ppo=SECTION["ppo"],
         physics=SECTION["physics"],
-        code=CODE["experts"],
+        code=code_of("train_expert"),
         # Kept across attempts so that a killed job resumes; not an output, so
         # Snakemake never deletes it. train_expert removes it once done.
         checkpoint_dir=EXPERT_CHECKPOINTS,
@@ -35,7 +35,7 @@ rule select_expert:
         **SELECTED,
     params:
         seeds=list(CONFIG.expert_seeds),
-        code=CODE["select"],
+        code=code_of("select_expert"),
     log:
         log_path("select_expert", "{object}"),
     benchmark:

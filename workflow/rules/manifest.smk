@@ -10,7 +10,7 @@ rule manifest:
     output:
         MANIFEST,
     params:
-        code=CODE["manifest"],
+        code=code_of("manifest"),
     log:
         log_path("manifest", "manifest"),
     benchmark:

@@ -10,7 +10,7 @@ rule record_rollout:
     params:
         physics=SECTION["physics"],
         record=SECTION["record"],
-        code=CODE["record"],
+        code=code_of("record_rollout"),
     log:
         log_path("record_rollout", "{policy}_{object}"),
     benchmark:

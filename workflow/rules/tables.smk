@@ -32,7 +32,7 @@ rule table_cpd:
         strategies=list(CONFIG.strategies),
         stream=list(CONFIG.objects),
         loss=CONFIG.distill.loss,
-        code=CODE["tables"],
+        code=code_of("table_cpd"),
     log:
         log_path("table_cpd", "M{M}"),
     benchmark:
@@ -65,7 +65,7 @@ rule table_loss:
     params:
         losses=list(CONFIG.losses),
         stream=list(CONFIG.objects),
-        code=CODE["tables"],
+        code=code_of("table_loss"),
     log:
         log_path("table_loss", "loss"),
     benchmark:
@@ -99,7 +99,7 @@ rule table_baselines:
         strategies=BASELINE_STRATEGIES,
         stream=list(CONFIG.objects),
         loss=CONFIG.distill.loss,
-        code=CODE["tables"],
+        code=code_of("table_baselines"),
     log:
         log_path("table_baselines", "baselines"),
     benchmark:
@@ -131,7 +131,7 @@ rule table_experts:
     params:
         stream=list(CONFIG.objects),
         seeds=list(CONFIG.expert_seeds),
-        code=CODE["experts_table"],
+        code=code_of("table_experts"),
     log:
         log_path("table_experts", "experts"),
     benchmark:
@@ -168,7 +168,7 @@ rule paper_comparison:
     params:
         memory_sizes=list(CONFIG.memory_sizes),
         stream=list(CONFIG.objects),
-        code=CODE["paper"],
+        code=code_of("paper_comparison"),
     log:
         log_path("paper_comparison", "paper_comparison"),
     benchmark:
@@ -201,7 +201,7 @@ rule score_unseen:
         objects=list(CONFIG.unseen_objects),
         eval=SECTION["eval"],
         physics=SECTION["physics"],
-        code=CODE["unseen"],
+        code=code_of("score_unseen"),
     log:
         log_path("score_unseen", "unseen"),
     benchmark:
@@ -234,7 +234,7 @@ rule figure_scores_replay:
         score_limit=SCORE_LIMIT_DEG,
         title="{strategy}, M = {M} episodes",
         stream=list(CONFIG.objects),
-        code=CODE["figures"],
+        code=code_of("figure_scores_replay"),
     log:
         log_path("figure_scores", "{strategy}_M{M}"),
     benchmark:
@@ -267,7 +267,7 @@ rule figure_scores_baseline:
         score_limit=SCORE_LIMIT_DEG,
         title="{strategy}",
         stream=list(CONFIG.objects),
-        code=CODE["figures"],
+        code=code_of("figure_scores_baseline"),
     log:
         log_path("figure_scores", "{strategy}"),
     benchmark:
@@ -299,7 +299,7 @@ rule figure_avg_vs_memory:
         memory_sizes=list(CONFIG.memory_sizes),
         runs=CONFIG.runs,
         stream=list(CONFIG.objects),
-        code=CODE["figures"],
+        code=code_of("figure_avg_vs_memory"),
     log:
         log_path("figure_avg_vs_memory", "avg_vs_memory"),
     benchmark:
@@ -329,7 +329,7 @@ rule figure_learning_curves:
     params:
         figure="learning_curves",
         seeds=list(CONFIG.expert_seeds),
-        code=CODE["figures"],
+        code=code_of("figure_learning_curves"),
     log:
         log_path("figure_learning_curves", "{object}"),
     benchmark:

@@ -2,17 +2,19 @@
 
 from pathlib import Path
 
-import torch
-
 from cpd.cache import run_cached
-from cpd.config import EvalConfig, PhysicsConfig
-from cpd.continual import distill_config_for, run_stream
 from cpd.provenance import log_to
 
 log_to(snakemake.log[0])
 
 
 def compute() -> None:
+    # Imported here: a job restored from the cache never pays for torch or the simulator.
+    import torch
+
+    from cpd.config import EvalConfig, PhysicsConfig
+    from cpd.continual import distill_config_for, run_stream
+
     torch.set_num_threads(1)
     params = snakemake.params
     memory_size = None if params.memory_size is None else int(params.memory_size)

@@ -4,17 +4,20 @@ see cpd.continual.evaluate_expert."""
 import json
 from pathlib import Path
 
-import torch
-
 from cpd.cache import run_cached
-from cpd.config import EvalConfig, PhysicsConfig
-from cpd.continual import evaluate_expert, expert_evaluation_seed, write_expert_scores
-from cpd.provenance import log_to, make_provenance, write_json
+from cpd.provenance import log_to
 
 log_to(snakemake.log[0])
 
 
 def compute() -> None:
+    # Imported here: a job restored from the cache never pays for torch or the simulator.
+    import torch
+
+    from cpd.config import EvalConfig, PhysicsConfig
+    from cpd.continual import evaluate_expert, expert_evaluation_seed, write_expert_scores
+    from cpd.provenance import make_provenance, write_json
+
     torch.set_num_threads(1)
     object_name = snakemake.wildcards.object
     eval_config = EvalConfig.from_dict(snakemake.params.eval)

@@ -1,16 +1,18 @@
 """Record one rollout of a policy on an object as a rerun file; see cpd.record."""
 
-import torch
-
 from cpd.cache import run_cached
-from cpd.config import PhysicsConfig, RecordConfig
 from cpd.provenance import log_to
-from cpd.record import record_rollout
 
 log_to(snakemake.log[0])
 
 
 def compute() -> None:
+    # Imported here: a job restored from the cache never pays for torch or the simulator.
+    import torch
+
+    from cpd.config import PhysicsConfig, RecordConfig
+    from cpd.record import record_rollout
+
     torch.set_num_threads(1)
     record_rollout(
         snakemake.input.model,

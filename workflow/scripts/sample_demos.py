@@ -4,20 +4,23 @@ import functools
 import json
 from pathlib import Path
 
-import torch
-
 from cpd.cache import run_cached
-from cpd.config import DemosConfig, PhysicsConfig
-from cpd.demos import sample_demos, write_demos
-from cpd.evaluate import make_env
-from cpd.inputs import load_model
-from cpd.provenance import log_to, make_provenance, sha256_file
-from cpd.sim import EPISODE_STEPS
+from cpd.provenance import log_to
 
 log_to(snakemake.log[0])
 
 
 def compute() -> None:
+    # Imported here: a job restored from the cache never pays for torch or the simulator.
+    import torch
+
+    from cpd.config import DemosConfig, PhysicsConfig
+    from cpd.demos import sample_demos, write_demos
+    from cpd.evaluate import make_env
+    from cpd.inputs import load_model
+    from cpd.provenance import make_provenance, sha256_file
+    from cpd.sim import EPISODE_STEPS
+
     torch.set_num_threads(1)
     object_name = snakemake.wildcards.object
     demos_config = DemosConfig.from_dict(snakemake.params.demos)

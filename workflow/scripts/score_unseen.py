@@ -1,25 +1,36 @@
 """Experts and final students on objects never in the stream; see cpd.generalisation."""
 
-import torch
-
-from cpd.config import EvalConfig, PhysicsConfig
-from cpd.continual import expert_evaluation_seed
-from cpd.generalisation import score_unseen
-from cpd.html import write_html
+from cpd.cache import run_cached
 from cpd.provenance import log_to
-from cpd.tables import write_csv, write_markdown
 
 log_to(snakemake.log[0])
-torch.set_num_threads(1)
-eval_config = EvalConfig.from_dict(snakemake.params.eval)
-policies = {label: snakemake.input[label.replace("-", "_")] for label in snakemake.params.policies}
-table = score_unseen(
-    policies,
-    snakemake.params.objects,
-    PhysicsConfig.from_dict(snakemake.params.physics),
-    eval_config.episodes,
-    expert_evaluation_seed(eval_config.seed),
-)
-write_csv(table, snakemake.output.table)
-write_markdown(table, snakemake.output.markdown)
-write_html(snakemake.output.markdown, snakemake.output.html, "Unseen objects")
+
+
+def compute() -> None:
+    # Imported here: a job restored from the cache never pays for torch or the simulator.
+    import torch
+
+    from cpd.config import EvalConfig, PhysicsConfig
+    from cpd.continual import expert_evaluation_seed
+    from cpd.generalisation import score_unseen
+    from cpd.html import write_html
+    from cpd.tables import write_csv, write_markdown
+
+    torch.set_num_threads(1)
+    eval_config = EvalConfig.from_dict(snakemake.params.eval)
+    policies = {
+        label: snakemake.input[label.replace("-", "_")] for label in snakemake.params.policies
+    }
+    table = score_unseen(
+        policies,
+        snakemake.params.objects,
+        PhysicsConfig.from_dict(snakemake.params.physics),
+        eval_config.episodes,
+        expert_evaluation_seed(eval_config.seed),
+    )
+    write_csv(table, snakemake.output.table)
+    write_markdown(table, snakemake.output.markdown)
+    write_html(snakemake.output.markdown, snakemake.output.html, "Unseen objects")
+
+
+run_cached(snakemake, compute)

@@ -3,6 +3,7 @@
 import shutil
 
 from cpd.experts import select_expert
+from cpd.inputs import check_model_archive
 from cpd.provenance import atomic_path, log_to, make_provenance, write_json
 
 log_to(snakemake.log[0])
@@ -14,6 +15,9 @@ selection = select_expert(
     models=dict(zip(seeds, snakemake.input.models, strict=True)),
 )
 chosen_model = snakemake.input.models[seeds.index(selection.seed)]
+# A checked read: a corrupt model (say, restored from a bad cache entry) is set
+# aside with its entry here, where its producer can rebuild it, not downstream.
+check_model_archive(chosen_model, "train_expert")
 with atomic_path(snakemake.output.model) as tmp:
     shutil.copyfile(chosen_model, tmp)
 provenance = make_provenance(

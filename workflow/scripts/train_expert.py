@@ -3,14 +3,17 @@
 from pathlib import Path
 
 from cpd.cache import run_cached
-from cpd.config import PhysicsConfig, PPOConfig
-from cpd.experts import ExpertFiles, train_expert
-from cpd.provenance import log_to, make_provenance
+from cpd.provenance import log_to
 
 log_to(snakemake.log[0])
 
 
 def compute() -> None:
+    # Imported here: a job restored from the cache never pays for torch or the simulator.
+    from cpd.config import PhysicsConfig, PPOConfig
+    from cpd.experts import ExpertFiles, train_expert
+    from cpd.provenance import make_provenance
+
     object_name, seed = snakemake.wildcards.object, int(snakemake.wildcards.seed)
     params = snakemake.params
     train_expert(

@@ -1,0 +1,98 @@
+"""Code hashes derived from imports and rule text; the environment a result was made in."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import pytest
+
+from cpd.codehash import (
+    PACKAGE_ROOT,
+    code_files,
+    environment,
+    import_closure,
+    rule_code,
+    rule_text,
+)
+
+REPO = Path(__file__).resolve().parents[1]
+WORKFLOW = REPO / "workflow"
+
+
+@pytest.fixture
+def tree(tmp_path: Path) -> tuple[Path, Path]:
+    """A fake ``cpd`` package and workflow: two rules, one script importing a chain."""
+    package = tmp_path / "cpd"
+    (package / "sim").mkdir(parents=True)
+    (package / "__init__.py").write_text("")
+    (package / "sim" / "__init__.py").write_text("from cpd.sim.env import STEPS\n")
+    (package / "sim" / "env.py").write_text("import numpy\nSTEPS = 100\n")
+    (package / "experts.py").write_text("def f():\n    from cpd import sim\n")
+    (package / "unused.py").write_text("X = 1\n")
+    (package / "data").mkdir()
+    (package / "data" / "table.csv").write_text("a\n1\n")
+    workflow = tmp_path / "workflow"
+    (workflow / "rules").mkdir(parents=True)
+    (workflow / "scripts").mkdir()
+    (workflow / "scripts" / "train.py").write_text("from cpd.experts import f\n")
+    (workflow / "rules" / "a.smk").write_text(
+        "# a comment\n\n\nrule train:\n    params:\n        lr=1,\n\n"
+        '    script:\n        "../scripts/train.py"\n\n\nrule other:\n    shell:\n        "true"\n'
+    )
+    return package, workflow
+
+
+def test_closure_follows_lazy_and_from_imports_and_package_inits(tree) -> None:
+    package, workflow = tree
+    closure = import_closure(workflow / "scripts" / "train.py", package)
+    names = [p.relative_to(package).as_posix() for p in closure if p.is_relative_to(package)]
+    assert names == ["__init__.py", "experts.py", "sim/__init__.py", "sim/env.py"]
+
+
+def test_rule_code_changes_with_any_reachable_module_only(tree) -> None:
+    package, workflow = tree
+    before = rule_code("train", workflow, package)
+    (package / "unused.py").write_text("X = 2\n")
+    assert rule_code("train", workflow, package) == before
+    (package / "sim" / "env.py").write_text("import numpy\nSTEPS = 200\n")  # two hops away
+    changed = rule_code("train", workflow, package)
+    assert changed != before
+    (package / "data" / "table.csv").write_text("a\n2\n")
+    assert rule_code("train", workflow, package) != changed
+
+
+def test_rule_code_covers_the_rule_text_but_not_other_rules(tree) -> None:
+    package, workflow = tree
+    smk = workflow / "rules" / "a.smk"
+    before = rule_code("train", workflow, package)
+    smk.write_text(smk.read_text().replace('"true"', '"false"'))
+    assert rule_code("train", workflow, package) == before
+    smk.write_text(smk.read_text().replace("lr=1", "lr=2"))
+    assert rule_code("train", workflow, package) != before
+    assert rule_text(workflow / "rules", "other").startswith("rule other:")
+    with pytest.raises(ValueError, match="no rule 'missing'"):
+        rule_code("missing", workflow, package)
+
+
+def test_every_rule_hashes_its_own_code_and_reaches_config_py() -> None:
+    """Each rule's ``code=`` param names the rule itself, and every script's closure
+    includes cpd/config.py where the script uses the typed config."""
+    for smk in (WORKFLOW / "rules").glob("*.smk"):
+        for name, body in re.findall(r"^rule (\w+):\n((?:[ \t]+.*\n|\n)*)", smk.read_text(), re.M):
+            if "script:" in body:
+                assert f'code=code_of("{name}")' in body, f"{smk.name}: rule {name}"
+    files = code_files("train_expert", WORKFLOW)
+    relative = {
+        p.relative_to(PACKAGE_ROOT).as_posix() for p in files if p.is_relative_to(PACKAGE_ROOT)
+    }
+    assert {"config.py", "experts.py", "sim/env.py", "data/paper_results.csv"} <= relative
+    assert "lineage.py" not in relative
+
+
+def test_environment_names_versions_machine_and_meshes() -> None:
+    described = environment()
+    assert described["packages"]["torch"].startswith("2.13.0")
+    assert described["python"].startswith("3.11") and described["machine"]
+    assert {"bunny.obj", "teddy2_VHACD_CHs.obj"} <= set(described["data"])
+    assert all(len(digest) == 64 for digest in described["data"].values())
