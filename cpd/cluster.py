@@ -87,6 +87,12 @@ def slurm_minutes(text: str) -> float | None:
     return days * 1440 + hours * 60 + minutes + seconds / 60
 
 
+def _clock(seconds: float) -> str:
+    """``h:mm:ss`` for a log line."""
+    seconds = round(seconds)
+    return f"{seconds // 3600}:{seconds // 60 % 60:02d}:{seconds % 60:02d}"
+
+
 def _hours(minutes: float) -> str:
     return f"{minutes / 60:.4g} h"
 
@@ -164,10 +170,9 @@ class SliceTimer:
 
     def message(self, step: int) -> str:
         return (
-            f"slice ended at step {step} after {(self.clock() - self.start) / 3600:.2f} h "
-            f"of its {self.budget_s / 3600:.2f} h (longest update "
-            f"{self.longest_update_s / 60:.1f} min, the next would not fit): "
-            "checkpoint written, the next attempt resumes from it"
+            f"slice ended at step {step} after {_clock(self.clock() - self.start)} of its "
+            f"{_clock(self.budget_s)} (longest update {_clock(self.longest_update_s)}; the "
+            "next would not fit): checkpoint written, the next attempt resumes from it"
         )
 
     def callback(self, inner: Any = None) -> Any:

@@ -1,20 +1,34 @@
-"""The cluster profile on a real Slurm: the smoke chain through workflow/profiles/slurm (slow).
+"""The cluster profile on a real Slurm: one object's chain through workflow/profiles/slurm (slow).
 
 Needs a running cluster whose default partition takes the jobs, e.g. the
 single-node one of ``workflow/profiles/slurm/local-cluster.sh start`` (.ci/run
 starts it when it can); skipped, with the reason, when there is none.
+
+The target is one object's demonstrations (2 expert jobs, the expert_post
+group, the demonstrations: train, group and downstream jobs, not the whole
+smoke DAG), with every expert in slices: ``CPD_SLICE_SECONDS`` makes each
+expert job stop after its first PPO update, so Snakemake's retries submit a
+second Slurm job that resumes from the checkpoint. The same target built with
+``-j2``, unsliced, must give the same learning curves and demonstrations.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import shutil
 import subprocess
 from pathlib import Path
 
+import numpy as np
 import pytest
 from conftest import SMOKE, SMOKE_RESULTS, copy_workflow, snakemake
 
-TABLE = f"{SMOKE_RESULTS}/tables/cpd_M100.csv"
+from cpd.cluster import SLICE_ENV
+from cpd.demos import load_demos
+
+OBJECT = "cube"
+TARGET = f"{SMOKE_RESULTS}/demos/{OBJECT}.h5"
+CURVES = [f"{SMOKE_RESULTS}/experts/{OBJECT}/seed{seed}/evaluations.csv" for seed in (0, 1)]
 START = "workflow/profiles/slurm/local-cluster.sh start"
 PROFILES = ("--profile", "workflow/profiles/slurm", "--profile", "workflow/profiles/slurm-local")
 USABLE = {"idle", "mixed", "allocated", "completing"}
@@ -41,12 +55,36 @@ def cluster_problem() -> str | None:
 
 
 @pytest.mark.slow
-def test_smoke_table_on_slurm_equals_the_local_run(smoke_tree: Path, tmp_path: Path) -> None:
+def test_sliced_experts_on_slurm_equal_the_local_run(tmp_path: Path) -> None:
     problem = cluster_problem()
     if problem:
         pytest.skip(f"Slurm cluster not available: {problem}")
-    cluster = copy_workflow(tmp_path)
-    result = snakemake(cluster, *PROFILES, TABLE, "--configfile", SMOKE, timeout=900)
+    (tmp_path / "local").mkdir()
+    (tmp_path / "cluster").mkdir()
+    local = copy_workflow(tmp_path / "local")
+    result = snakemake(local, "-j2", TARGET, "--configfile", SMOKE, timeout=600)
+    assert result.returncode == 0, result.stdout[-5000:]
+
+    cluster = copy_workflow(tmp_path / "cluster")
+    result = snakemake(
+        cluster, *PROFILES, TARGET, "--configfile", SMOKE, timeout=900, env={SLICE_ENV: "1"}
+    )
     assert result.returncode == 0, result.stdout[-5000:]
     assert "has been submitted with SLURM jobid" in result.stdout  # ran through Slurm, not locally
-    assert (cluster / TABLE).read_bytes() == (smoke_tree / TABLE).read_bytes()
+    # Each expert: a first slice that stopped after its checkpoint, a second that resumed.
+    assert _sliced_logs(cluster) == 2
+    for curve in CURVES:
+        assert (cluster / curve).read_bytes() == (local / curve).read_bytes(), curve
+    ours, theirs = load_demos(cluster / TARGET), load_demos(local / TARGET)
+    for field in dataclasses.fields(ours):
+        a, b = getattr(ours, field.name), getattr(theirs, field.name)
+        assert np.array_equal(a, b) if isinstance(a, np.ndarray) else a == b, field.name
+
+
+def _sliced_logs(directory: Path) -> int:
+    """Experts whose log history shows a slice that ended and one that resumed from it."""
+    histories = (directory / "logs" / "smoke" / "train_expert" / OBJECT).glob("*.log.history")
+    return sum(
+        "slice ended at step 100" in text and "from step 100 to 200" in text
+        for text in (path.read_text() for path in histories)
+    )
