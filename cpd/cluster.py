@@ -239,11 +239,13 @@ class ExpertLock:
             handle.seek(0)
             holder = handle.read().strip() or "a job that has not written its name yet"
             handle.close()
-            raise ExpertBusy(
+            message = (
                 f"{checkpoint_dir} is being trained by another job ({holder}); "
                 "this job exits without touching it. If that job is a leftover of "
-                f"a crashed run, let it finish or cancel it (scancel), then rerun."
-            ) from None
+                "a crashed run, let it finish or cancel it (scancel), then rerun."
+            )
+            logging.getLogger(__name__).error("%s", message)  # in the job's log too
+            raise ExpertBusy(message) from None
         handle.seek(0)
         handle.truncate()
         handle.write(_holder() + "\n")
