@@ -34,7 +34,7 @@ VENV_PROGRAMS = {"snakemake", "cpd", "python", "python3", "rerun", "pytest", "pi
 PATH_OPTIONS = {"--configfile", "--configfiles", "--profile", "--snakefile", "-s"}
 REPO_PATH = re.compile(r"^(benchmarks|workflow|tests|\.ci)/|\.(py|yaml|yml|sh)$")
 OPERATORS = re.compile(r"\s*(?:&&|\|\||\||;)\s*")
-FENCE = re.compile(r"^```([^\n]*)\n(.*?)^```", re.M | re.S)
+FENCE = re.compile(r"^[ \t]*```([^\n]*)\n(.*?)^[ \t]*```", re.M | re.S)  # also in list items
 INLINE = re.compile(r"`([^`]+)`")
 LINK = re.compile(r"\]\(([^)\s]+)\)")
 
@@ -106,7 +106,10 @@ def problems(command: str) -> list[str]:
             )
             made_by_a_run = word.startswith(("results", "logs"))
             if names_a_file and not made_by_a_run and not (REPO / word).exists():
-                found.append(f"{word}: no such file in the repository")
+                shipped = sorted(REPO.glob(f"workflow/**/{word}"))
+                if "/" in word or shipped:  # a bare name is the reader's own file, unless ours
+                    hint = f" (did you mean {shipped[0].relative_to(REPO)}?)" if shipped else ""
+                    found.append(f"{word}: no such file in the repository{hint}")
             if word in ("--configfile", "--configfiles"):
                 after_configfile = True
             elif word.startswith("-"):
@@ -175,6 +178,7 @@ def test_relative_links_lead_somewhere(page: Path) -> None:
         ("python benchmarks/tumble_check.py --help", "needs an activated venv"),
         (".venv/bin/python benchmarks/no_such_script.py", "no such file"),
         (".venv/bin/snakemake -n --configfile workflow/configs/tiny.yaml", "no such file"),
+        (".venv/bin/snakemake -n --configfile smoke.yaml", "did you mean workflow/configs/smoke"),
         (f".venv/bin/snakemake -n --configfile {SMOKE} results/x.csv", "a target after"),
     ],
 )
