@@ -38,7 +38,7 @@ from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv
 
-from cpd.cluster import ExpertLock, slice_callback
+from cpd.attempts import ExpertLock, slice_callback
 from cpd.codehash import environment
 from cpd.config import PhysicsConfig, PPOConfig
 from cpd.evaluate import make_env, run_episodes

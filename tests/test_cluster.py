@@ -1,4 +1,4 @@
-"""cpd.cluster: Slurm times, the MaxTime refusal, time slices of an expert, the expert lock."""
+"""cpd.cluster and cpd.attempts: Slurm times, the MaxTime refusal, slices, the expert lock, logs."""
 
 from __future__ import annotations
 
@@ -16,21 +16,23 @@ import pytest
 import torch
 from conftest import REPO, SMOKE, SMOKE_RESULTS, copy_workflow, snakemake, tiny_config
 
-from cpd.cluster import (
+from cpd.attempts import (
     SLICE_ENV,
     ExpertBusy,
     ExpertLock,
-    Partitions,
-    Request,
     SliceEnded,
     SliceTimer,
+    slurm_minutes,
+)
+from cpd.cluster import (
+    Partitions,
+    Request,
     describe_run,
     over_limit,
     parse_sinfo,
     profiles_in,
     refusal,
     requests_of,
-    slurm_minutes,
 )
 from cpd.experts import ExpertFiles, load_expert, train_expert
 from cpd.provenance import make_provenance
@@ -174,7 +176,7 @@ LOCK_HOLDER = textwrap.dedent(
     """
     import sys, time
     from pathlib import Path
-    from cpd.cluster import ExpertLock
+    from cpd.attempts import ExpertLock
     lock = ExpertLock(Path(sys.argv[1]))
     print("locked", flush=True)
     time.sleep(120)

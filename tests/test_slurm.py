@@ -23,7 +23,7 @@ import numpy as np
 import pytest
 from conftest import SMOKE, SMOKE_RESULTS, copy_workflow, snakemake
 
-from cpd.cluster import SLICE_ENV
+from cpd.attempts import SLICE_ENV
 from cpd.demos import load_demos
 
 OBJECT = "cube"

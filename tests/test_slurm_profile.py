@@ -13,7 +13,7 @@ from pathlib import Path
 import yaml
 from conftest import REPO
 
-from cpd.cluster import slurm_minutes
+from cpd.attempts import slurm_minutes
 
 PROFILE = REPO / "workflow" / "profiles" / "slurm" / "config.yaml"
 
