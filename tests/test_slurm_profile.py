@@ -50,12 +50,12 @@ def test_runtimes_are_minutes_slurm_accepts() -> None:
 def test_retries_cover_an_expert_in_slices() -> None:
     """The attempts give an expert the slowest wall time measured (86 h, see the profile).
 
-    Each slice loses at most 1.25 updates and 5 minutes at its end (66 min at
-    the slowest measured CPU time per update).
+    Each slice loses at most 1.25 updates and 5 minutes at its end: 166 min at
+    that wall time (an update of 100k steps took up to 129 min there).
     """
     data = profile()
     attempts = data["retries"] + 1
-    assert attempts * (data["set-resources"]["train_expert"]["runtime"] - 66) >= 86 * 60
+    assert attempts * (data["set-resources"]["train_expert"]["runtime"] - 166) >= 86 * 60
 
 
 def test_the_profile_names_its_config() -> None:

@@ -49,11 +49,12 @@ set-resources:
   train_expert:
     # 4e6 steps: 21 h (cube) to 32 h (teddy) of CPU; 28-86 h wall under this
     # machine's load. Requested: slices of 24 h (most partitions allow it), each
-    # stopping after a checkpoint when the next update (100k steps, 32-48 min
-    # of CPU) would not fit, so a slice trains at least 24 h - 66 min; the 5
-    # attempts give an expert 115 h: 3.5x the slowest CPU time, 1.3x the
-    # slowest wall time measured here. With a partition that allows 72 h, 4320
-    # here trains each expert in one job.
+    # stopping after a checkpoint when the next update (100k steps: 32-48 min
+    # of CPU, up to 129 min wall here) would not fit, so a slice trains at
+    # least 24 h - 66 min (- 166 min at that wall time); the 5 attempts give an
+    # expert 115 h (106 h): 3.5x the slowest CPU time, 1.2x the slowest wall
+    # time measured here. With a partition that allows 72 h, 4320 here trains
+    # each expert in one job.
     # Memory: 0.39 GB peak RSS at smoke scale, plus ~0.1 GB of rollout buffer
     # (5 x 20000 observations) and 4 more environments; 3 GB lets 32 experts
     # share a 128 GB node.
