@@ -37,7 +37,7 @@ include: "workflow/rules/common.smk"
 include: "workflow/rules/experts.smk"
 include: "workflow/rules/demos.smk"
 include: "workflow/rules/distill.smk"
-include: "workflow/rules/tables.smk"
+include: "workflow/rules/results.smk"
 include: "workflow/rules/recordings.smk"
 include: "workflow/rules/manifest.smk"
 

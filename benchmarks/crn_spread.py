@@ -24,10 +24,10 @@ from pathlib import Path
 import numpy as np
 
 from cpd.config import Config, PhysicsConfig, load_config
-from cpd.continual import derive_seed
-from cpd.evaluate import evaluate_on_objects
-from cpd.inputs import load_model
-from cpd.tables import backward_transfer, forgetting
+from cpd.results.tables import backward_transfer, forgetting
+from cpd.seeds import derive_seed
+from cpd.sim.evaluate import evaluate_on_objects
+from cpd.store.inputs import load_model
 
 
 def _students(run_dir: Path, stream: list[str]) -> list[Path]:

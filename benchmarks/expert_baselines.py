@@ -19,8 +19,8 @@ from pathlib import Path
 import numpy as np
 
 from cpd.config import Config, load_config
-from cpd.evaluate import evaluate_policy
-from cpd.experts import load_expert
+from cpd.experts.select import load_expert
+from cpd.sim.evaluate import evaluate_policy
 from cpd.sim.scripted import GRIP_AND_TURN
 
 

@@ -41,10 +41,10 @@ from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
 from cpd.config import Config, PhysicsConfig, load_config
-from cpd.continual import expert_evaluation_seed
-from cpd.evaluate import run_episodes
-from cpd.experts import monitored_env, new_model
+from cpd.experts.train import monitored_env, new_model
+from cpd.seeds import expert_evaluation_seed
 from cpd.sim import ENV_ID
+from cpd.sim.evaluate import run_episodes
 
 PYBULLET_SOLVER_ITERATIONS = 50  # PyBullet's default: a config's solver_iterations null
 
@@ -157,7 +157,7 @@ def new_off_policy(
 
 
 def recipe_env(name: str, physics: PhysicsConfig, gait_periods: tuple[int, ...]) -> gym.Env:
-    """``cpd.evaluate.make_env`` with the recipe's gait clock (none: the same env)."""
+    """``cpd.sim.evaluate.make_env`` with the recipe's gait clock (none: the same env)."""
     extra = {"gait_periods": gait_periods} if gait_periods else {}
     return gym.make(ENV_ID, object=name, **physics.env_kwargs(), **extra)
 
@@ -165,7 +165,7 @@ def recipe_env(name: str, physics: PhysicsConfig, gait_periods: tuple[int, ...])
 def training_env(
     name: str, physics: PhysicsConfig, reward_scale: float, gait_periods: tuple[int, ...]
 ) -> gym.Env:
-    """``cpd.experts.monitored_env`` with the recipe's gait clock."""
+    """``cpd.experts.train.monitored_env`` with the recipe's gait clock."""
     if not gait_periods:
         return monitored_env(name, physics, reward_scale)
     env = Monitor(recipe_env(name, physics, gait_periods))
@@ -238,7 +238,7 @@ def run(
         model = new_sac(env, ppo.gamma, seed)
     else:
         model = new_model(env, ppo, seed, use_sde=recipe.use_sde, net_arch=recipe.net_arch)
-        # PPO reads it only while collecting rollouts; set here so that cpd.experts
+        # PPO reads it only while collecting rollouts; set here so that cpd.experts.train
         # (whose code hash every expert carries) stays as the pipeline uses it.
         model.sde_sample_freq = recipe.sde_sample_freq
     normalizer = env if recipe.normalize else None

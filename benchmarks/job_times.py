@@ -3,7 +3,7 @@
 Every rule writes ``{logs_dir}/benchmarks/{rule}/...tsv`` (wall seconds ``s``
 and ``cpu_time`` of its job), but Snakemake writes it for the last, successful
 attempt only: the earlier slices of an expert and the attempts that failed or
-were preempted are not in it. ``cpd.provenance.log_to`` records each attempt
+were preempted are not in it. ``cpd.store.provenance.log_to`` records each attempt
 beside the job's log (``{logs_dir}/{rule}/....log.attempts.tsv``: start, end,
 wall seconds, Slurm job id); where a job has that record, its time is the sum
 of its attempts, otherwise its benchmark's ``s``. An attempt killed without a

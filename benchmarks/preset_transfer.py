@@ -18,9 +18,9 @@ import dataclasses
 from pathlib import Path
 
 from cpd.config import Config, load_config
-from cpd.continual import expert_evaluation_seed
-from cpd.evaluate import evaluate_policy
-from cpd.experts import load_expert
+from cpd.experts.select import load_expert
+from cpd.seeds import expert_evaluation_seed
+from cpd.sim.evaluate import evaluate_policy
 
 FAST_PRESET = {"bullet_time_step": 0.001, "solver_iterations": 20, "reset_mode": "snapshot"}
 

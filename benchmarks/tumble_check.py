@@ -22,9 +22,9 @@ import numpy as np
 import pybullet as p
 
 from cpd.config import Config, load_config
-from cpd.continual import expert_evaluation_seed
-from cpd.evaluate import episode_seeds, make_env
-from cpd.inputs import load_model
+from cpd.seeds import expert_evaluation_seed
+from cpd.sim.evaluate import episode_seeds, make_env
+from cpd.store.inputs import load_model
 
 
 def _up_axis(env) -> np.ndarray:

@@ -1,8 +1,8 @@
 """The ``cpd`` command: verify a results tree, trace a result's lineage, roll out a policy,
 prune the output cache.
 
-Each subcommand is a thin layer over a library function (``cpd.lineage``,
-``cpd.evaluate``, ``cpd.record``); exit status 0 means clean, 1 a mismatch or
+Each subcommand is a thin layer over a library function (``cpd.store.lineage``,
+``cpd.sim.evaluate``, ``cpd.recordings.record``); exit status 0 means clean, 1 a mismatch or
 failure that the message names.
 """
 
@@ -15,7 +15,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from cpd.lineage import lineage, provenance_of, render, verify
+from cpd.store.lineage import lineage, provenance_of, render, verify
 
 
 def _verify(args: argparse.Namespace) -> int:
@@ -55,9 +55,9 @@ def model_physics(model: Path) -> dict[str, Any]:
 
 def _rollout(args: argparse.Namespace) -> int:
     from cpd.config import PhysicsConfig
-    from cpd.evaluate import episode_seeds, evaluate_policy
-    from cpd.experts import load_expert
-    from cpd.record import record_rollout
+    from cpd.experts.select import load_expert
+    from cpd.recordings.record import record_rollout
+    from cpd.sim.evaluate import episode_seeds, evaluate_policy
 
     model = Path(args.model)
     if not model.is_file():
@@ -82,7 +82,7 @@ def _rollout(args: argparse.Namespace) -> int:
 
 
 def _cache_prune(args: argparse.Namespace) -> int:
-    from cpd.cache import CACHE_ENV, OutputCache
+    from cpd.store.cache import CACHE_ENV, OutputCache
 
     cache = OutputCache.from_environment()
     if cache is None:
@@ -94,7 +94,7 @@ def _cache_prune(args: argparse.Namespace) -> int:
 
 
 def _cache_verify(args: argparse.Namespace) -> int:
-    from cpd.cache import CACHE_ENV, OutputCache
+    from cpd.store.cache import CACHE_ENV, OutputCache
 
     cache = OutputCache.from_environment()
     if cache is None:

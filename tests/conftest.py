@@ -12,8 +12,8 @@ from typing import Any
 
 import pytest
 
-from cpd.cache import CACHE_ENV
 from cpd.config import Config, validate_config
+from cpd.store.cache import CACHE_ENV
 
 REPO = Path(__file__).resolve().parents[1]
 SNAKEMAKE = [sys.executable, "-m", "snakemake"]

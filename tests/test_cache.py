@@ -12,8 +12,8 @@ import pytest
 import yaml
 from conftest import REPO, SMOKE, SMOKE_RESULTS, copy_workflow, snakemake
 
-from cpd.cache import CACHE_ENV, OutputCache, job_key
-from cpd.inputs import quarantine
+from cpd.store.cache import CACHE_ENV, OutputCache, job_key
+from cpd.store.inputs import quarantine
 
 TABLE = f"{SMOKE_RESULTS}/tables/cpd_M100.csv"
 
@@ -131,12 +131,16 @@ def build(directory: Path, target: str, cache: Path | str, *configs: str, env=No
     return result
 
 
-def entry_of(cache: Path, output: str) -> Path:
-    """The one cache entry holding the output named ``output`` (relative to results_dir)."""
+def entry_of(cache: Path, reference: Path, output: str) -> Path:
+    """The cache entry holding the reference tree's ``output`` (relative to results_dir)."""
+    digest = hashlib.sha256((reference / SMOKE_RESULTS / output).read_bytes()).hexdigest()
     found = [
         marker.parent
         for marker in cache.glob("*/*/entry.json")
-        if any(f["path"] == output for f in json.loads(marker.read_text())["files"].values())
+        if any(
+            f["path"] == output and f["sha256"] == digest
+            for f in json.loads(marker.read_text())["files"].values()
+        )
     ]
     assert len(found) == 1, found
     return found[0]
@@ -185,13 +189,13 @@ def test_config_a_then_b_then_a_restores_from_the_cache(cached, tmp_path: Path) 
 def test_an_altered_entry_is_set_aside_and_recomputed(cached, tmp_path: Path) -> None:
     reference, cache = cached
     scores = "cpd/ReplayBR/M100/kl/run0/scores.csv"
-    entry = entry_of(cache, scores)
+    entry = entry_of(cache, reference, scores)
     stored = entry / "files" / scores
     stored.write_text(stored.read_text().replace("-", "+", 1))  # one character
     directory = fresh(tmp_path)
     build(directory, TABLE, cache)
     assert same_file(directory, reference, TABLE)
-    log = (directory / "logs/smoke/distill_replay/ReplayBR/M100/kl/run0.log").read_text()
+    log = (directory / "logs/smoke/distill/ReplayBR/M100/kl/run0.log").read_text()
     assert f"cache entry {entry}: {stored}: sha256 differs" in log and "moved to" in log
     assert (
         "stored" in log
@@ -269,7 +273,7 @@ def test_a_changed_package_version_misses(cached, tmp_path: Path) -> None:
 def test_a_truncated_cached_model_is_a_miss(cached, tmp_path: Path) -> None:
     reference, cache = cached
     model = "experts/cube/seed0/best_model.zip"
-    stored = entry_of(cache, model) / "files" / model
+    stored = entry_of(cache, reference, model) / "files" / model
     stored.write_bytes(stored.read_bytes()[:1000])
     directory = fresh(tmp_path)
     build(directory, EXPERT_SCORES, cache)
@@ -286,7 +290,7 @@ def test_a_model_stored_corrupt_is_named_with_its_entry_then_rebuilt(
     reference, cache = cached
     selection = reference / SMOKE_RESULTS / "experts/cube/selected.json"
     model = f"experts/cube/seed{json.loads(selection.read_text())['seed']}/best_model.zip"
-    entry = entry_of(cache, model)
+    entry = entry_of(cache, reference, model)
     record = json.loads((entry / "entry.json").read_text())
     stored = entry / "files" / model
     stored.write_bytes(b"\0" * 100)

@@ -13,7 +13,7 @@ import pytest
 from conftest import SMOKE_RESULTS
 
 from cpd.cli import main, model_physics
-from cpd.lineage import lineage, render, verify
+from cpd.store.lineage import lineage, render, verify
 
 CPD = str(Path(sys.executable).with_name("cpd"))  # the console script beside python
 

@@ -32,8 +32,9 @@ from cpd.cluster import (
     requests_of,
     slurm_minutes,
 )
-from cpd.experts import ExpertFiles, load_expert, train_expert
-from cpd.provenance import make_provenance
+from cpd.experts.select import load_expert
+from cpd.experts.train import ExpertFiles, train_expert
+from cpd.store.provenance import make_provenance
 
 
 @pytest.mark.parametrize(
@@ -301,7 +302,7 @@ def test_the_profile_refuses_before_submitting_jobs_over_max_time(tmp_path: Path
 ATTEMPT = textwrap.dedent(
     """
     import logging, os, signal, sys, time
-    from cpd.provenance import log_to
+    from cpd.store.provenance import log_to
     log_to(sys.argv[1])
     logging.getLogger("cpd").info("attempt %s", sys.argv[2])
     if sys.argv[2] == "term":

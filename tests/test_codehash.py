@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from cpd.codehash import (
+from cpd.store.codehash import (
     PACKAGE_ROOT,
     code_files,
     environment,
@@ -86,8 +86,13 @@ def test_every_rule_hashes_its_own_code_and_reaches_config_py() -> None:
     relative = {
         p.relative_to(PACKAGE_ROOT).as_posix() for p in files if p.is_relative_to(PACKAGE_ROOT)
     }
-    assert {"config.py", "experts.py", "sim/env.py", "data/paper_results.csv"} <= relative
-    assert "lineage.py" not in relative
+    assert {
+        "config.py",
+        "experts/train.py",
+        "sim/env.py",
+        "results/data/paper_results.csv",
+    } <= relative
+    assert "store/lineage.py" not in relative
 
 
 def test_environment_names_versions_machine_and_meshes() -> None:

@@ -12,16 +12,16 @@ import pytest
 import torch
 from stable_baselines3 import PPO
 
-from cpd import demos as demos_module
-from cpd.demos import (
+from cpd.demos import format as demos_format
+from cpd.demos.format import (
     FORMAT_VERSION,
     DemoFormatError,
     Demonstrations,
     load_demos,
     read_provenance,
-    sample_demos,
     write_demos,
 )
+from cpd.demos.sample import sample_demos
 
 PROVENANCE = {"config_hash": "abc123", "seed": 7, "lr": 0.001, "torch": "2.13.0"}
 
@@ -225,7 +225,7 @@ def test_failed_write_leaves_no_partial_or_temp_file(
         if len(calls) == 4:
             raise RuntimeError("disk full")
 
-    monkeypatch.setattr(demos_module, "_create_dataset", failing_create_dataset)
+    monkeypatch.setattr(demos_format, "_create_dataset", failing_create_dataset)
     path = tmp_path / "cube.hdf5"
     with pytest.raises(RuntimeError, match="disk full"):
         write_demos(path, make_demos(), PROVENANCE)
@@ -251,7 +251,7 @@ def test_provenance_needs_seed_and_plain_values(tmp_path: Path) -> None:
 
 
 def test_sampling_is_deterministic(policy, caplog: pytest.LogCaptureFixture) -> None:
-    with caplog.at_level(logging.INFO, logger="cpd.demos"):
+    with caplog.at_level(logging.INFO, logger="cpd.demos.sample"):
         first = sample_demos(policy, TinyEnv, n_episodes=6, seed=3, object_name="cube")
     second = sample_demos(policy, TinyEnv, n_episodes=6, seed=3, object_name="cube")
     other = sample_demos(policy, TinyEnv, n_episodes=6, seed=4, object_name="cube")

@@ -14,20 +14,18 @@ from conftest import tiny_config
 from stable_baselines3.common.callbacks import BaseCallback
 
 import cpd.sim
-from cpd.evaluate import episode_seeds, make_env, run_episodes
-from cpd.experts import (
+from cpd.experts.checkpoints import (
     EVALUATION_COLUMNS,
     Checkpoints,
     Evaluation,
-    ExpertFiles,
     TrainingState,
-    load_expert,
     read_evaluations,
-    select_expert,
-    train_expert,
     write_evaluations,
 )
-from cpd.provenance import make_provenance
+from cpd.experts.select import load_expert, select_expert
+from cpd.experts.train import ExpertFiles, train_expert
+from cpd.sim.evaluate import episode_seeds, make_env, run_episodes
+from cpd.store.provenance import make_provenance
 
 # One rollout = one 100-step episode, so resuming after a rollout is exact.
 TINY_PPO = {

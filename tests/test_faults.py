@@ -17,8 +17,8 @@ import torch
 import yaml
 from conftest import SMOKE, SMOKE_RESULTS, SNAKEMAKE, copy_workflow, snakemake
 
-from cpd.cache import CACHE_ENV
-from cpd.experts import load_expert
+from cpd.experts.select import load_expert
+from cpd.store.cache import CACHE_ENV
 
 # PPO budgets long enough (10 rollouts) to kill an expert half-way.
 DRILL = "drill.yaml"

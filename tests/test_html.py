@@ -6,8 +6,8 @@ from pathlib import Path
 
 import pandas as pd
 
-from cpd.html import markdown_to_html, write_html
-from cpd.tables import write_markdown
+from cpd.results.html import markdown_to_html, write_html
+from cpd.results.tables import write_markdown
 
 
 def test_a_table_becomes_an_html_table(tmp_path: Path) -> None:

@@ -8,9 +8,9 @@ import pytest
 from stable_baselines3 import PPO
 from test_demos import PROVENANCE, TinyEnv, make_demos
 
-from cpd.demos import write_demos
-from cpd.inputs import CorruptInputError, load_checked_demos, load_model
-from cpd.provenance import sha256_file
+from cpd.demos.format import load_checked_demos, write_demos
+from cpd.store.inputs import CorruptInputError, load_model
+from cpd.store.provenance import sha256_file
 
 
 @pytest.fixture

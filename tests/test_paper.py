@@ -7,9 +7,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from cpd.findings import check_findings, findings_markdown
-from cpd.paper import compare, comparison_markdown, load_paper, our_cells
-from cpd.tables import baselines_table_long, cpd_table_long, loss_table_long, write_csv
+from cpd.results.findings import check_findings, findings_markdown
+from cpd.results.paper import compare, comparison_markdown, load_paper, our_cells
+from cpd.results.tables import baselines_table_long, cpd_table_long, loss_table_long, write_csv
 
 STREAM = ["cube", "rect", "bunny", "cross", "teddy"]
 

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from cpd.provenance import (
+from cpd.store.provenance import (
     atomic_path,
     canonical,
     config_hash,
@@ -82,7 +82,7 @@ def test_atomic_path_gives_results_the_umask_mode(tmp_path: Path) -> None:
 def test_a_failing_job_writes_its_traceback_to_its_log(tmp_path: Path) -> None:
     log = tmp_path / "logs" / "job.log"
     code = (
-        "from cpd.provenance import log_to\n"
+        "from cpd.store.provenance import log_to\n"
         f"log_to({str(log)!r})\n"
         "raise FileNotFoundError('results/demos/cube.h5 is missing')\n"
     )

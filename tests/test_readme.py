@@ -21,7 +21,7 @@ from pathlib import Path
 import pytest
 from conftest import REPO, SMOKE, SMOKE_RESULTS
 
-from cpd.cache import CACHE_ENV
+from cpd.store.cache import CACHE_ENV
 
 README = REPO / "README.md"
 PAGES = [README, *sorted((REPO / "docs").glob("*.md"))]

@@ -15,8 +15,7 @@ import pytest
 import rerun as rr
 from rerun.chunk import RrdReader
 
-from cpd.provenance import sha256_file
-from cpd.record import (
+from cpd.recordings.record import (
     ACTION_ENTITY,
     APPLICATION_ID,
     REWARD_ENTITY,
@@ -28,6 +27,7 @@ from cpd.record import (
 )
 from cpd.sim import ENV_ID, InHandRotationEnv, get_object
 from cpd.sim.finger import FingerDefinition
+from cpd.store.provenance import sha256_file
 
 RERUN_CLI = Path(sys.executable).with_name("rerun")
 

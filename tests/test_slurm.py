@@ -24,7 +24,7 @@ import pytest
 from conftest import SMOKE, SMOKE_RESULTS, copy_workflow, snakemake
 
 from cpd.cluster import SLICE_ENV
-from cpd.demos import load_demos
+from cpd.demos.format import load_demos
 
 OBJECT = "cube"
 TARGET = f"{SMOKE_RESULTS}/demos/{OBJECT}.h5"

@@ -5,7 +5,7 @@ from functools import cache
 import numpy as np
 import pytest
 
-from cpd.demos import Demonstrations
+from cpd.demos.format import Demonstrations
 from cpd.distill.strategies import (
     RESERVOIR_WEIGHT_FLOOR,
     STRATEGIES,

@@ -8,7 +8,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from cpd import figures, tables
+from cpd.results import figures, tables
 
 STREAM = ["cube", "rect", "bunny"]
 EXPERTS = {"cube": 200.0, "rect": 120.0, "bunny": 100.0}

@@ -8,7 +8,7 @@ import pytest
 import torch
 from stable_baselines3 import PPO
 
-from cpd.demos import Demonstrations
+from cpd.demos.format import Demonstrations
 from cpd.distill.strategies import TrainingData, Transitions, make_strategy
 from cpd.distill.student import actor_parameters, make_student, policy_gaussian, save_student
 from cpd.distill.trainer import EpochLog, distill, minibatch_rows

@@ -13,8 +13,8 @@ import pytest
 from conftest import MANIFEST, REPO, SMOKE, SMOKE_RESULTS, copy_workflow, snakemake
 
 from cpd.config import load_config
-from cpd.demos import load_demos, read_provenance
-from cpd.provenance import sha256_file
+from cpd.demos.format import load_demos, read_provenance
+from cpd.store.provenance import sha256_file
 
 RERUN = str(Path(sys.executable).with_name("rerun"))  # installed by rerun-sdk beside python
 

@@ -35,7 +35,7 @@ from typing import ClassVar, Literal
 
 import numpy as np
 
-from cpd.demos import Demonstrations
+from cpd.demos.format import Demonstrations
 
 Priority = Literal["return", "score"]
 

@@ -22,9 +22,9 @@ from dataclasses import dataclass
 import numpy as np
 import pybullet as p
 
-from cpd.provenance import process_alive
 from cpd.sim.finger import FingerDefinition, finger_urdf
 from cpd.sim.objects import ObjectSpec
+from cpd.store.provenance import process_alive
 
 GRAVITY = (0.0, 0.0, 196.2)  # world scale 20, hand inverted: "down" is +z
 N_FINGERS = 4

@@ -5,9 +5,9 @@ from pathlib import Path
 from types import SimpleNamespace
 
 from cpd.config import Config
-from cpd.continual import relevant_distill_settings
-from cpd.codehash import rule_code
-from cpd.provenance import canonical, set_aside_stale
+from cpd.distill.run import relevant_distill_settings
+from cpd.store.codehash import rule_code
+from cpd.store.provenance import canonical, set_aside_stale
 
 
 # Cross-field checks the schema cannot express (e.g. PPO budgets in whole
@@ -40,7 +40,7 @@ WORKFLOW_DIR = Path(workflow.basedir) / "workflow"
 
 def code_of(rule_name):
     """The hash of what a rule executes (its text, script and the cpd modules the script
-    imports; see cpd.codehash). A rule param, so editing any of them reruns exactly the
+    imports; see cpd.store.codehash). A rule param, so editing any of them reruns exactly the
     rules that run it, and their descendants through the files they make."""
     return rule_code(rule_name, WORKFLOW_DIR)
 
@@ -104,7 +104,7 @@ def part1_results():
     ]
 
 
-# ---- Continual distillation, tables and figures (distill.smk, tables.smk) ----
+# ---- Continual distillation, tables and figures (distill.smk, results.smk) ----
 
 # Naive and Cumulative keep no memory, so their runs live at paths without M and
 # are computed once whatever memory sizes the tables ask for; Joint likewise.
@@ -118,7 +118,7 @@ CPD_RUN_DIR = {
 
 
 def cpd_run_files(run_dir):
-    """The fixed outputs of one continual run (see cpd.continual.RunFiles)."""
+    """The fixed outputs of one continual run (see cpd.distill.run.RunFiles)."""
     return {
         "student": f"{run_dir}/student.zip",
         "scores": f"{run_dir}/scores.csv",
@@ -128,7 +128,7 @@ def cpd_run_files(run_dir):
 
 
 def students_after(run_dir, experiences):
-    """The student saved after each experience (cpd.continual.student_after_name)."""
+    """The student saved after each experience (cpd.distill.run.student_after_name)."""
     return [f"{run_dir}/student_after_{i}_{name}.zip" for i, name in enumerate(experiences)]
 
 

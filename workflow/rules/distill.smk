@@ -1,5 +1,5 @@
 # Stage 3: continual distillation of the experts into one student, one job per
-# (strategy, M, loss, run), and the experts' evaluation (the tables' reference row).
+# (strategy, M, loss, run).
 # Paths, path helpers and input functions live in common.smk.
 
 
@@ -89,26 +89,3 @@ rule distill_joint:
         "../envs/cpd.yaml"
     script:
         "../scripts/distill.py"
-
-
-rule evaluate_expert:
-    input:
-        configured,
-        **SELECTED,
-    output:
-        **EXPERT_SCORES,
-    params:
-        eval=SECTION["eval"],
-        physics=SECTION["physics"],
-        code=code_of("evaluate_expert"),
-    log:
-        log_path("evaluate_expert", "{object}"),
-    benchmark:
-        benchmark_path("evaluate_expert", "{object}")
-    threads: 1
-    resources:
-        mem_mb=1000,
-    conda:
-        "../envs/cpd.yaml"
-    script:
-        "../scripts/evaluate_expert.py"

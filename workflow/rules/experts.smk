@@ -1,4 +1,5 @@
-# Stage 1: PPO experts, several seeds per object, and the selection of the best.
+# Stage 1: PPO experts, several seeds per object, the selection of the best, and its
+# scores (measured as students are: the tables' reference row).
 
 
 rule train_expert:
@@ -47,3 +48,26 @@ rule select_expert:
         "../envs/cpd.yaml"
     script:
         "../scripts/select_expert.py"
+
+
+rule evaluate_expert:
+    input:
+        configured,
+        **SELECTED,
+    output:
+        **EXPERT_SCORES,
+    params:
+        eval=SECTION["eval"],
+        physics=SECTION["physics"],
+        code=code_of("evaluate_expert"),
+    log:
+        log_path("evaluate_expert", "{object}"),
+    benchmark:
+        benchmark_path("evaluate_expert", "{object}")
+    threads: 1
+    resources:
+        mem_mb=1000,
+    conda:
+        "../envs/cpd.yaml"
+    script:
+        "../scripts/evaluate_expert.py"

@@ -1,9 +1,9 @@
-"""One continual-distillation run (strategy, M, loss, run); see cpd.continual.run_stream."""
+"""One continual-distillation run (strategy, M, loss, run); see cpd.distill.run.run_stream."""
 
 from pathlib import Path
 
-from cpd.cache import run_cached
-from cpd.provenance import log_to
+from cpd.store.cache import run_cached
+from cpd.store.provenance import log_to
 
 log_to(snakemake.log[0])
 
@@ -13,7 +13,7 @@ def compute() -> None:
     import torch
 
     from cpd.config import EvalConfig, PhysicsConfig
-    from cpd.continual import distill_config_for, run_stream
+    from cpd.distill.run import distill_config_for, run_stream
 
     torch.set_num_threads(1)
     params = snakemake.params

@@ -1,11 +1,11 @@
 """Evaluate an object's selected expert as students are, and at the reference physics;
-see cpd.continual.evaluate_expert."""
+see cpd.experts.scores.evaluate_expert."""
 
 import json
 from pathlib import Path
 
-from cpd.cache import run_cached
-from cpd.provenance import log_to
+from cpd.store.cache import run_cached
+from cpd.store.provenance import log_to
 
 log_to(snakemake.log[0])
 
@@ -15,8 +15,9 @@ def compute() -> None:
     import torch
 
     from cpd.config import EvalConfig, PhysicsConfig
-    from cpd.continual import evaluate_expert, expert_evaluation_seed, write_expert_scores
-    from cpd.provenance import make_provenance, write_json
+    from cpd.experts.scores import evaluate_expert, write_expert_scores
+    from cpd.seeds import expert_evaluation_seed
+    from cpd.store.provenance import make_provenance, write_json
 
     torch.set_num_threads(1)
     object_name = snakemake.wildcards.object

@@ -1,12 +1,12 @@
-"""One figure of the results, chosen by the rule's ``figure`` param; see cpd.figures."""
+"""One figure of the results, chosen by the rule's ``figure`` param; see cpd.results.figures."""
 
 import json
 from pathlib import Path
 
-from cpd.continual import read_stream_scores
-from cpd.figures import plot_avg_vs_memory, plot_learning_curves, plot_score_matrix
-from cpd.provenance import log_to
-from cpd.tables import avg_row
+from cpd.distill.scores import read_stream_scores
+from cpd.results.figures import plot_avg_vs_memory, plot_learning_curves, plot_score_matrix
+from cpd.results.tables import avg_row
+from cpd.store.provenance import log_to
 
 log_to(snakemake.log[0])
 params = snakemake.params
@@ -23,7 +23,7 @@ def avg_vs_memory() -> None:
     for strategy in params.strategies:
         avgs = [avg_row(read_stream_scores(p, params.stream)) for p in snakemake.input[strategy]]
         if strategy in params.replay:
-            # Inputs are M-major, then run (avg_vs_memory_inputs in tables.smk).
+            # Inputs are M-major, then run (avg_vs_memory_inputs in common.smk).
             avg_by_memory[strategy] = {
                 m: avgs[k * params.runs : (k + 1) * params.runs]
                 for k, m in enumerate(params.memory_sizes)

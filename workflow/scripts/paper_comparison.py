@@ -1,12 +1,12 @@
 """Every cell we produce beside the paper's, and the paper's findings checked;
-see cpd.paper and cpd.findings."""
+see cpd.results.paper and cpd.results.findings."""
 
-from cpd.continual import read_expert_scores
-from cpd.findings import check_findings, findings_markdown
-from cpd.html import write_html
-from cpd.paper import compare, comparison_markdown, load_paper, our_cells
-from cpd.provenance import atomic_path, log_to
-from cpd.tables import write_csv
+from cpd.experts.scores import read_expert_scores
+from cpd.results.findings import check_findings, findings_markdown
+from cpd.results.html import write_html
+from cpd.results.paper import compare, comparison_markdown, load_paper, our_cells
+from cpd.results.tables import write_csv
+from cpd.store.provenance import atomic_path, log_to
 
 log_to(snakemake.log[0])
 stream = snakemake.params.stream

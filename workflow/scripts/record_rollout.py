@@ -1,7 +1,7 @@
-"""Record one rollout of a policy on an object as a rerun file; see cpd.record."""
+"""Record one rollout of a policy on an object as a rerun file; see cpd.recordings.record."""
 
-from cpd.cache import run_cached
-from cpd.provenance import log_to
+from cpd.store.cache import run_cached
+from cpd.store.provenance import log_to
 
 log_to(snakemake.log[0])
 
@@ -11,7 +11,7 @@ def compute() -> None:
     import torch
 
     from cpd.config import PhysicsConfig, RecordConfig
-    from cpd.record import record_rollout
+    from cpd.recordings.record import record_rollout
 
     torch.set_num_threads(1)
     record_rollout(

@@ -4,8 +4,8 @@ import functools
 import json
 from pathlib import Path
 
-from cpd.cache import run_cached
-from cpd.provenance import log_to
+from cpd.store.cache import run_cached
+from cpd.store.provenance import log_to
 
 log_to(snakemake.log[0])
 
@@ -15,11 +15,12 @@ def compute() -> None:
     import torch
 
     from cpd.config import DemosConfig, PhysicsConfig
-    from cpd.demos import sample_demos, write_demos
-    from cpd.evaluate import make_env
-    from cpd.inputs import load_model
-    from cpd.provenance import make_provenance, sha256_file
+    from cpd.demos.format import write_demos
+    from cpd.demos.sample import sample_demos
     from cpd.sim import EPISODE_STEPS
+    from cpd.sim.evaluate import make_env
+    from cpd.store.inputs import load_model
+    from cpd.store.provenance import make_provenance, sha256_file
 
     torch.set_num_threads(1)
     object_name = snakemake.wildcards.object

@@ -1,7 +1,7 @@
-"""Experts and final students on objects never in the stream; see cpd.generalisation."""
+"""Experts and final students on objects never in the stream; see cpd.results.unseen."""
 
-from cpd.cache import run_cached
-from cpd.provenance import log_to
+from cpd.store.cache import run_cached
+from cpd.store.provenance import log_to
 
 log_to(snakemake.log[0])
 
@@ -11,10 +11,10 @@ def compute() -> None:
     import torch
 
     from cpd.config import EvalConfig, PhysicsConfig
-    from cpd.continual import expert_evaluation_seed
-    from cpd.generalisation import score_unseen
-    from cpd.html import write_html
-    from cpd.tables import write_csv, write_markdown
+    from cpd.results.html import write_html
+    from cpd.results.tables import write_csv, write_markdown
+    from cpd.results.unseen import score_unseen
+    from cpd.seeds import expert_evaluation_seed
 
     torch.set_num_threads(1)
     eval_config = EvalConfig.from_dict(snakemake.params.eval)

@@ -1,10 +1,10 @@
-"""Choose an object's expert among its seeds; see cpd.experts.select_expert."""
+"""Choose an object's expert among its seeds; see cpd.experts.select.select_expert."""
 
 import shutil
 
-from cpd.experts import select_expert
-from cpd.inputs import check_model_archive
-from cpd.provenance import atomic_path, log_to, make_provenance, write_json
+from cpd.experts.select import select_expert
+from cpd.store.inputs import check_model_archive
+from cpd.store.provenance import atomic_path, log_to, make_provenance, write_json
 
 log_to(snakemake.log[0])
 seeds = snakemake.params.seeds

@@ -1,10 +1,11 @@
 """Table III for one memory size, its long form and the continual-learning metrics;
-see cpd.tables.cpd_table and cpd.tables.metrics_table."""
+see cpd.results.tables.cpd_table and cpd.results.tables.metrics_table."""
 
-from cpd.continual import read_expert_scores, read_score_runs
-from cpd.html import write_html
-from cpd.provenance import log_to, write_table_provenance
-from cpd.tables import cpd_table, cpd_table_long, metrics_table, write_csv, write_markdown
+from cpd.distill.scores import read_score_runs
+from cpd.experts.scores import read_expert_scores
+from cpd.results.html import write_html
+from cpd.results.tables import cpd_table, cpd_table_long, metrics_table, write_csv, write_markdown
+from cpd.store.provenance import log_to, write_table_provenance
 
 log_to(snakemake.log[0])
 stream = snakemake.params.stream

@@ -1,11 +1,11 @@
 """The selected experts at both physics beside the paper's, with their training time;
-see cpd.expert_table."""
+see cpd.results.experts_table."""
 
-from cpd.expert_table import expert_row, experts_table, paper_expert_scores
-from cpd.html import write_html
-from cpd.paper import load_paper
-from cpd.provenance import log_to, write_table_provenance
-from cpd.tables import write_csv, write_markdown
+from cpd.results.experts_table import expert_row, experts_table, paper_expert_scores
+from cpd.results.html import write_html
+from cpd.results.paper import load_paper
+from cpd.results.tables import write_csv, write_markdown
+from cpd.store.provenance import log_to, write_table_provenance
 
 log_to(snakemake.log[0])
 stream = snakemake.params.stream

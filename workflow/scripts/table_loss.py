@@ -1,10 +1,11 @@
 """Table I: Joint training per loss, per object, with the experts' row; see
-cpd.tables.loss_table."""
+cpd.results.tables.loss_table."""
 
-from cpd.continual import read_expert_scores, read_score_runs
-from cpd.html import write_html
-from cpd.provenance import log_to, write_table_provenance
-from cpd.tables import loss_table, loss_table_long, write_csv, write_markdown
+from cpd.distill.scores import read_score_runs
+from cpd.experts.scores import read_expert_scores
+from cpd.results.html import write_html
+from cpd.results.tables import loss_table, loss_table_long, write_csv, write_markdown
+from cpd.store.provenance import log_to, write_table_provenance
 
 log_to(snakemake.log[0])
 stream = snakemake.params.stream

@@ -1,9 +1,9 @@
-"""Train one PPO expert (object, seed); see cpd.experts.train_expert."""
+"""Train one PPO expert (object, seed); see cpd.experts.train.train_expert."""
 
 from pathlib import Path
 
-from cpd.cache import run_cached
-from cpd.provenance import log_to
+from cpd.store.cache import run_cached
+from cpd.store.provenance import log_to
 
 log_to(snakemake.log[0])
 
@@ -11,8 +11,8 @@ log_to(snakemake.log[0])
 def compute() -> None:
     # Imported here: a job restored from the cache never pays for torch or the simulator.
     from cpd.config import PhysicsConfig, PPOConfig
-    from cpd.experts import ExpertFiles, train_expert
-    from cpd.provenance import make_provenance
+    from cpd.experts.train import ExpertFiles, train_expert
+    from cpd.store.provenance import make_provenance
 
     object_name, seed = snakemake.wildcards.object, int(snakemake.wildcards.seed)
     params = snakemake.params

@@ -1,6 +1,6 @@
 """The paper as data, and every cell we produce placed beside the paper's.
 
-``cpd/data/paper_results.csv`` holds the paper's Tables I-III and the experts'
+``cpd/results/data/paper_results.csv`` holds the paper's Tables I-III and the experts'
 scores, one cell per row keyed by (table, key, memory_size, experience,
 object), in the stream's names. :func:`our_cells` reads the same cells from
 the workflow's long tables (mean over runs and 95% bootstrap interval), and

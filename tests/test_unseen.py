@@ -12,7 +12,7 @@ from conftest import tiny_config
 
 import cpd.sim
 from cpd.distill.student import make_student, save_student
-from cpd.generalisation import COLUMNS, score_unseen
+from cpd.results.unseen import COLUMNS, score_unseen
 from cpd.sim.objects import UNSEEN_NAMES
 
 
@@ -38,11 +38,11 @@ def test_every_policy_is_scored_on_every_unseen_object(
     physics = tiny_config(
         physics={"bullet_time_step": 0.001, "solver_iterations": 10, "reset_mode": "snapshot"}
     ).physics
-    with caplog.at_level(logging.INFO, logger="cpd.generalisation"):
+    with caplog.at_level(logging.INFO, logger="cpd.results.unseen"):
         table = score_unseen(
             {"Naive": paths, "expert-cube": paths[:1]}, ["cylinder"], physics, 1, 0
         )
-    progress = [r.getMessage() for r in caplog.records if r.name == "cpd.generalisation"]
+    progress = [r.getMessage() for r in caplog.records if r.name == "cpd.results.unseen"]
     assert [m.split(";")[0] for m in progress] == [
         "policy 1/2 Naive done",
         "policy 2/2 expert-cube done",

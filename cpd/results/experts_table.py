@@ -77,6 +77,6 @@ def experts_table(rows: Sequence[ExpertRow]) -> pd.DataFrame:
 
 
 def paper_expert_scores(paper: pd.DataFrame) -> Mapping[str, float]:
-    """The paper's expert score by object, from :func:`cpd.paper.load_paper`'s frame."""
+    """The paper's expert score by object, from :func:`cpd.results.paper.load_paper`'s frame."""
     experts = paper[(paper["table"] == "experts") & (paper["key"] == "Expert")]
     return dict(zip(experts["object"], experts["paper"], strict=True))

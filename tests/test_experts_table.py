@@ -8,10 +8,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cpd.continual import write_expert_scores
-from cpd.evaluate import EpisodeStats
-from cpd.expert_table import expert_row, experts_table, paper_expert_scores
-from cpd.paper import load_paper
+from cpd.experts.scores import write_expert_scores
+from cpd.results.experts_table import expert_row, experts_table, paper_expert_scores
+from cpd.results.paper import load_paper
+from cpd.sim.evaluate import EpisodeStats
 
 
 def _stats(scores: list[float]) -> EpisodeStats:

@@ -6,7 +6,7 @@ through :func:`run_cached`: the job's key is the sha256 of everything that
 determines its outputs (rule, wildcards, params with the rule's code hash and
 config sections, the sha256 of every input file, the output names, and the
 environment: Python, machine, package versions, simulator data files; see
-:mod:`cpd.codehash`). A job whose key is in the cache copies its outputs from
+:mod:`cpd.store.codehash`). A job whose key is in the cache copies its outputs from
 there instead of computing them. Keys hold no paths, so checkouts and result
 directories share entries; outputs are byte-identical either way.
 
@@ -35,8 +35,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from cpd.codehash import description_hash, environment
-from cpd.provenance import atomic_path, canonical, process_alive, sha256_file
+from cpd.store.codehash import description_hash, environment
+from cpd.store.provenance import atomic_path, canonical, process_alive, sha256_file
 
 log = logging.getLogger(__name__)
 

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from cpd.provenance import atomic_path
+from cpd.store.provenance import atomic_path
 
 STRATEGIES = ("Naive", "ReplayBR", "ReplayRP", "ReplayRPR", "ReplayEX", "Cumulative")
 """Strategy names in the column order of the paper's Table III."""

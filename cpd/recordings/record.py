@@ -24,10 +24,10 @@ import pybullet as p
 import rerun as rr
 import rerun.blueprint as rrb
 
-from cpd.provenance import atomic_path, sha256_file
 from cpd.sim import ENV_ID, get_object
 from cpd.sim.env import ACTION_TIME
 from cpd.sim.scene import N_FINGERS, PLANE_ORIGIN_Z, PLANE_THICKNESS, Scene
+from cpd.store.provenance import atomic_path, sha256_file
 
 logger = logging.getLogger(__name__)
 
@@ -235,7 +235,7 @@ def _load_policy(
         zero = np.zeros(env.action_space.shape, dtype=np.float32)
         return (lambda _observation: zero), None
     # Imported here: stable-baselines3 (and torch) take seconds to import.
-    from cpd.inputs import load_model
+    from cpd.store.inputs import load_model
 
     model = load_model(model_path, producer="select_expert or distill")
     if model.observation_space.shape != env.observation_space.shape:

@@ -17,8 +17,8 @@ import numpy as np
 import pandas as pd
 
 from cpd.config import PhysicsConfig
-from cpd.evaluate import evaluate_policy
-from cpd.inputs import load_model
+from cpd.sim.evaluate import evaluate_policy
+from cpd.store.inputs import load_model
 
 COLUMNS = ["policy", "object", "mean", "std", "n_models"]
 logger = logging.getLogger(__name__)

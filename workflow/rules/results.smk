@@ -1,4 +1,5 @@
-# Stage 4: the paper's tables and the figures, from the score matrices of every run.
+# Stage 4: results: the paper's tables, the comparison and findings, the unseen objects
+# and the figures, from the score matrices of every run.
 # The continual strategies use the config's distill.loss; paths and input
 # functions live in common.smk.
 

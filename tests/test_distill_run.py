@@ -15,25 +15,20 @@ from conftest import REPO, snakemake, tiny_config
 from stable_baselines3 import PPO
 
 from cpd.config import PhysicsConfig
-from cpd.continual import (
+from cpd.demos.format import Demonstrations, write_demos
+from cpd.distill import make_student, save_student
+from cpd.distill.run import (
     RunSeeds,
-    ScoreMatrix,
     distill_config_for,
-    evaluate_expert,
-    expert_evaluation_seed,
-    read_expert_score,
-    read_scores,
-    read_stream_scores,
     relevant_distill_settings,
     run_stream,
     student_after_name,
-    write_expert_scores,
-    write_scores,
 )
-from cpd.demos import Demonstrations, write_demos
-from cpd.distill import make_student, save_student
-from cpd.evaluate import make_env
-from cpd.provenance import sha256_file
+from cpd.distill.scores import ScoreMatrix, read_scores, read_stream_scores, write_scores
+from cpd.experts.scores import evaluate_expert, read_expert_score, write_expert_scores
+from cpd.seeds import expert_evaluation_seed
+from cpd.sim.evaluate import make_env
+from cpd.store.provenance import sha256_file
 
 OBJECTS = ("cube", "rect")
 # Schema defaults, but the coarsest substep the schema allows (10 substeps per action
@@ -131,7 +126,7 @@ def test_student_loads_with_ppo(replay_run) -> None:
 def test_same_inputs_give_identical_scores(
     replay_run, demo_paths: list[Path], tmp_path: Path, caplog: pytest.LogCaptureFixture
 ) -> None:
-    caplog.set_level(logging.INFO, logger="cpd.continual")
+    caplog.set_level(logging.INFO, logger="cpd.distill.run")
     again = run_stream(
         demo_paths, "ReplayRP", 1, "kl", 0, DISTILL, EVAL, PHYSICS, tmp_path, code="c0de"
     )
@@ -263,20 +258,11 @@ def test_reference_physics_is_the_authors_whatever_the_preset() -> None:
     assert reference.reference() == reference
 
 
-def _includes_cpd_rules() -> bool:
-    snakefile = (REPO / "Snakefile").read_text()
-    return all(f"workflow/rules/{name}.smk" in snakefile for name in ("distill", "tables"))
-
-
 def _job_counts(output: str) -> dict[str, int]:
     """The ``job  count`` table of a Snakemake dry run."""
     return {rule: int(n) for rule, n in re.findall(r"^(\w+)\s+(\d+)$", output, re.MULTILINE)}
 
 
-@pytest.mark.skipif(
-    not _includes_cpd_rules(),
-    reason="the Snakefile does not include workflow/rules/distill.smk and tables.smk yet",
-)
 def test_dry_run_computes_baselines_once_for_every_memory_size(workflow_copy: Path) -> None:
     config = yaml.safe_load((REPO / "workflow" / "configs" / "smoke.yaml").read_text())
     config.update(memory_sizes=[10, 100], runs=2)

@@ -6,25 +6,11 @@ every object of the stream, future ones included, giving the score matrix ``S[i,
 (degrees; rows experiences, columns objects in stream order). Joint has one experience,
 all demonstrations concatenated, hence a 1 x n_objects matrix.
 
-Seeds. A run is seeded by its index ``run`` alone, never by strategy, M or loss, so that
-strategies are compared from the same initial student and on the same evaluation
-episodes (common random numbers). Every seed is a 32-bit word drawn from
-``numpy.random.SeedSequence(entropy, spawn_key=key)`` (``derive_seed``):
-
-- student weights: ``derive_seed(run, 0)``;
-- strategy RNG (which transitions enter the memory): ``derive_seed(run, 1)``;
-- trainer (minibatch order) on experience ``i``: ``derive_seed(run, 2, i)``;
-- evaluation, after every experience of every run and of the experts (the tables'
-  reference row): ``derive_seed(eval.seed, 4)``, passed to ``cpd.evaluate`` which resets
-  episode ``k`` with its ``k``-th episode seed (``cpd.evaluate.episode_seeds``). Common
-  random numbers: every row S[i, .] and the expert scores are measured on the same
-  episodes, so with start-pose noise a difference between rows (forgetting, backward
-  transfer) is the student's, not the episodes'.
+Seeds: see ``cpd.seeds``; score files: ``cpd.distill.scores``.
 """
 
 from __future__ import annotations
 
-import csv
 import logging
 import os
 import shutil
@@ -38,7 +24,7 @@ import gymnasium as gym
 import numpy as np
 
 from cpd.config import DistillConfig, EvalConfig, PhysicsConfig
-from cpd.demos import Demonstrations
+from cpd.demos.format import Demonstrations, load_checked_demos
 from cpd.distill import (
     EpochLog,
     concatenate_experiences,
@@ -47,10 +33,21 @@ from cpd.distill import (
     make_strategy,
     make_student,
 )
-from cpd.evaluate import EpisodeStats, episode_seeds, evaluate_on_objects, evaluate_policy, make_env
-from cpd.inputs import load_checked_demos, load_model
-from cpd.provenance import atomic_path, make_provenance, sha256_file, write_json
+from cpd.distill.scores import JOINT, JOINT_EXPERIENCE, ScoreMatrix, write_scores
+from cpd.seeds import (
+    STRATEGY_STREAM,
+    STUDENT_STREAM,
+    TRAINER_STREAM,
+    derive_seed,
+    expert_evaluation_seed,
+)
 from cpd.sim import EPISODE_STEPS
+from cpd.sim.evaluate import (
+    evaluate_on_objects,
+    make_env,
+)
+from cpd.store.provenance import atomic_path, make_provenance, sha256_file, write_json
+from cpd.store.rows import write_rows
 
 logger = logging.getLogger(__name__)
 
@@ -62,17 +59,12 @@ PRIORITISED_STRATEGIES = ("ReplayRP", "ReplayRPR")
 
 UNUSED_PRIORITY = "return"
 """``DistillConfig.priority`` given to strategies that ignore it."""
-
-JOINT = "Joint"
-JOINT_EXPERIENCE = "joint"
 """Name of Joint's single experience (all demonstrations concatenated)."""
 
 STUDENT_FILE = "student.zip"
 SCORES_FILE = "scores.csv"
 TRAIN_LOG_FILE = "train_log.csv"
 META_FILE = "meta.json"
-
-SCORE_INDEX_COLUMNS = ("experience", "trained_on")
 """Leading columns of ``scores.csv``; one column per evaluated object follows (degrees)."""
 
 TRAIN_LOG_COLUMNS = (
@@ -84,31 +76,8 @@ TRAIN_LOG_COLUMNS = (
     "samples_per_s",
     "seconds",
 )
-EXPERT_SCORE_COLUMNS = (
-    "object",
-    "episode",
-    "reset_seed",
-    "return",
-    "score",
-    "length",
-    "return_reference",
-    "score_reference",
-)
 """Columns of an expert's ``scores.csv``: one row per evaluation episode, score in degrees;
 ``*_reference``: the same episode at the reference physics (:meth:`PhysicsConfig.reference`)."""
-
-# Stream 3 (per-row evaluation seeds) is retired: every row uses the expert stream.
-_STUDENT_STREAM, _STRATEGY_STREAM, _TRAINER_STREAM, _EXPERT_STREAM = 0, 1, 2, 4
-
-
-def derive_seed(entropy: int, *key: int) -> int:
-    """A 32-bit seed, independent of those of every other ``key`` for the same entropy."""
-    return int(np.random.SeedSequence(entropy, spawn_key=key).generate_state(1)[0])
-
-
-def expert_evaluation_seed(eval_seed: int) -> int:
-    """The evaluation seed of every expert (reference row of the tables)."""
-    return derive_seed(eval_seed, _EXPERT_STREAM)
 
 
 @dataclass(frozen=True)
@@ -125,9 +94,9 @@ class RunSeeds:
     def derive(cls, run: int, n_experiences: int, eval_seed: int) -> RunSeeds:
         return cls(
             run=run,
-            student=derive_seed(run, _STUDENT_STREAM),
-            strategy=derive_seed(run, _STRATEGY_STREAM),
-            trainer=tuple(derive_seed(run, _TRAINER_STREAM, i) for i in range(n_experiences)),
+            student=derive_seed(run, STUDENT_STREAM),
+            strategy=derive_seed(run, STRATEGY_STREAM),
+            trainer=tuple(derive_seed(run, TRAINER_STREAM, i) for i in range(n_experiences)),
             evaluation=tuple(expert_evaluation_seed(eval_seed) for _ in range(n_experiences)),
         )
 
@@ -172,15 +141,6 @@ class EpochRecord:
     samples: int
     samples_per_s: float
     seconds: float
-
-
-@dataclass(frozen=True)
-class ScoreMatrix:
-    """``scores[i, j]``: degrees of the student after experience ``i`` on ``objects[j]``."""
-
-    experiences: tuple[str, ...]  # what each row trained on
-    objects: tuple[str, ...]  # evaluated objects, stream order
-    scores: np.ndarray  # (len(experiences), len(objects)) float64
 
 
 @dataclass(frozen=True)
@@ -375,7 +335,7 @@ def run_stream(
     with atomic_path(files.student) as tmp:
         shutil.copyfile(files.students_after[-1], tmp)
     write_scores(files.scores, matrix)
-    _write_rows(files.train_log, TRAIN_LOG_COLUMNS, [asdict(r) for r in train_log])
+    write_rows(files.train_log, TRAIN_LOG_COLUMNS, [asdict(r) for r in train_log])
     wall_s = time.monotonic() - start
     provenance = make_provenance(
         "distill",
@@ -450,144 +410,3 @@ def _save_model(model: object, path: Path) -> None:
     """Save an SB3 model atomically where ``PPO.load(path)`` reads it."""
     with atomic_path(path) as tmp, open(tmp, "wb") as handle:
         model.save(handle)  # type: ignore[attr-defined]
-
-
-def _format_score(value: float) -> str:
-    """The shortest text that reads back as the same float (-0.0 written as 0.0)."""
-    return repr(float(value) + 0.0)
-
-
-def _write_rows(path: Path, columns: Sequence[str], rows: Sequence[dict[str, object]]) -> None:
-    with atomic_path(path) as tmp, open(tmp, "w", newline="") as handle:
-        writer = csv.DictWriter(handle, fieldnames=columns, lineterminator="\n")
-        writer.writeheader()
-        writer.writerows(rows)
-
-
-def write_scores(path: str | os.PathLike[str], matrix: ScoreMatrix) -> None:
-    """Write the score matrix as CSV (``SCORE_INDEX_COLUMNS`` then objects), atomically.
-
-    Scores are written exactly (shortest round-trip text), so equal matrices give
-    byte-identical files.
-    """
-    rows = [
-        {
-            "experience": i,
-            "trained_on": name,
-            **{
-                obj: _format_score(s)
-                for obj, s in zip(matrix.objects, matrix.scores[i], strict=True)
-            },
-        }
-        for i, name in enumerate(matrix.experiences)
-    ]
-    _write_rows(Path(path), [*SCORE_INDEX_COLUMNS, *matrix.objects], rows)
-
-
-def read_scores(path: str | os.PathLike[str]) -> ScoreMatrix:
-    """Read a ``scores.csv`` written by ``write_scores``."""
-    with open(path, newline="") as handle:
-        reader = csv.DictReader(handle)
-        columns = reader.fieldnames or []
-        if tuple(columns[:2]) != SCORE_INDEX_COLUMNS or len(columns) < 3:
-            raise ValueError(
-                f"{path}: columns {columns}, expected {list(SCORE_INDEX_COLUMNS)} then objects"
-            )
-        rows = list(reader)
-    objects = tuple(columns[2:])
-    scores = np.array([[float(row[obj]) for obj in objects] for row in rows], dtype=np.float64)
-    return ScoreMatrix(
-        tuple(row["trained_on"] for row in rows), objects, scores.reshape(len(rows), len(objects))
-    )
-
-
-def read_stream_scores(
-    path: str | os.PathLike[str], stream: Sequence[str], joint: bool = False
-) -> np.ndarray:
-    """The score matrix at ``path``, checked against the stream it must belong to.
-
-    A continual run has one row per object of ``stream``, a Joint run (``joint``) one row;
-    columns are ``stream`` in order. Raises naming the file otherwise (e.g. results of an
-    older config).
-    """
-    matrix = read_scores(path)
-    expected_rows = (JOINT_EXPERIENCE,) if joint else tuple(stream)
-    if matrix.objects != tuple(stream) or matrix.experiences != expected_rows:
-        raise ValueError(
-            f"{path}: rows {list(matrix.experiences)} x columns {list(matrix.objects)}, "
-            f"expected {list(expected_rows)} x {list(stream)}; rerun it with this config"
-        )
-    return matrix.scores
-
-
-def evaluate_expert(
-    model_path: str | os.PathLike[str],
-    object_name: str,
-    episodes: int,
-    seed: int,
-    physics: PhysicsConfig,
-) -> EpisodeStats:
-    """An expert's deterministic rollouts on its own object, as students are evaluated."""
-    model = load_model(model_path, producer="select_expert")
-    return evaluate_policy(model, object_name, physics, episodes, seed)
-
-
-def write_expert_scores(
-    path: str | os.PathLike[str],
-    object_name: str,
-    stats: EpisodeStats,
-    reference: EpisodeStats,
-    seed: int,
-) -> None:
-    """Per-episode expert results as CSV (``EXPERT_SCORE_COLUMNS``), written atomically.
-
-    ``stats`` at the config's physics, ``reference`` the same reset seeds at the
-    reference physics.
-    """
-    n_episodes = int(stats.scores.shape[0])
-    if reference.scores.shape[0] != n_episodes:
-        raise ValueError(
-            f"{object_name}: {reference.scores.shape[0]} reference episodes, {n_episodes} others"
-        )
-    reset_seeds = episode_seeds(seed, n_episodes)
-    rows = [
-        {
-            "object": object_name,
-            "episode": k,
-            "reset_seed": reset_seeds[k],
-            "return": _format_score(stats.returns[k]),
-            "score": _format_score(stats.scores[k]),
-            "length": int(stats.lengths[k]),
-            "return_reference": _format_score(reference.returns[k]),
-            "score_reference": _format_score(reference.scores[k]),
-        }
-        for k in range(n_episodes)
-    ]
-    _write_rows(Path(path), EXPERT_SCORE_COLUMNS, rows)
-
-
-def read_expert_score(path: str | os.PathLike[str], column: str = "score") -> float:
-    """Mean of ``column`` (``score`` or ``score_reference``, degrees) in a ``scores.csv``."""
-    with open(path, newline="") as handle:
-        scores = [float(row[column]) for row in csv.DictReader(handle)]
-    if not scores:
-        raise ValueError(f"{path}: no evaluation episode")
-    return float(np.mean(scores))
-
-
-def read_score_runs(
-    paths: Mapping[str, Sequence[str | os.PathLike[str]]],
-    stream: Sequence[str],
-    joint: bool = False,
-) -> dict[str, list[np.ndarray]]:
-    """Every run's score matrix per key (strategy or loss), as the table builders take them."""
-    return {
-        key: [read_stream_scores(p, stream, joint) for p in runs] for key, runs in paths.items()
-    }
-
-
-def read_expert_scores(
-    stream: Sequence[str], paths: Sequence[str | os.PathLike[str]], column: str = "score"
-) -> dict[str, float]:
-    """The experts' mean scores (degrees) by object; ``paths`` in stream order."""
-    return {name: read_expert_score(path, column) for name, path in zip(stream, paths, strict=True)}

@@ -1,13 +1,4 @@
-"""Checked reads of upstream artifacts: a bad input is named, set aside and rebuilt.
-
-A consumer that finds an input corrupt moves it aside (``NAME.corrupt``, kept
-for inspection) and fails with a message naming the file and the rule that
-makes it: the next ordinary Snakemake command then finds the input missing and
-rebuilds it and what depends on it. If the output cache holds the same bytes
-(the file was restored from it), that entry is set aside too, so the rebuild
-computes instead of restoring the bad file again. A file that cannot be read
-for lack of permission is reported as such and left alone.
-"""
+"""cpd.store.inputs."""
 
 from __future__ import annotations
 
@@ -16,15 +7,15 @@ import zipfile
 from pathlib import Path
 from typing import Any
 
-from cpd.cache import OutputCache
-from cpd.provenance import sha256_file
+from cpd.store.cache import OutputCache
+from cpd.store.provenance import sha256_file
 
 
 class CorruptInputError(RuntimeError):
     """An input that is unreadable or not the file its producer recorded."""
 
 
-def _check_readable(path: Path) -> None:
+def check_readable(path: Path) -> None:
     if not path.is_file():
         raise FileNotFoundError(f"{path}: missing")
     if not os.access(path, os.R_OK):
@@ -45,9 +36,9 @@ def quarantine(path: str | os.PathLike[str], problem: str, producer: str) -> Cor
         )
     cache = OutputCache.from_environment()
     entries = cache.discard_holding(digest) if cache is not None else []
-    from_cache = "".join(f" It came from cache entry {e.name}, moved to {e}." for e in entries)
+    from_cache = "".join(f" (it came from cache entry {e.name}, moved to {e})" for e in entries)
     return CorruptInputError(
-        f"{path}: {problem}. Moved to {aside}.{from_cache} Run the same snakemake command "
+        f"{path}: {problem}. Moved to {aside}{from_cache}; run the same snakemake command "
         f"again to rebuild it (rule {producer}) and everything made from it."
     )
 
@@ -59,7 +50,7 @@ def load_model(
     from stable_baselines3 import PPO  # seconds to import: only where a model is read
 
     path = Path(path)
-    _check_readable(path)
+    check_readable(path)
     if expected_sha256 is not None and sha256_file(path) != expected_sha256:
         raise quarantine(path, f"sha256 differs from the one {producer} recorded", producer)
     try:
@@ -78,7 +69,7 @@ def check_model_archive(path: str | os.PathLike[str], producer: str) -> None:
     truncated or bit-flipped file and set it aside where its producer rebuilds it.
     """
     path = Path(path)
-    _check_readable(path)
+    check_readable(path)
     try:
         with zipfile.ZipFile(path) as archive:
             damaged = archive.testzip()
@@ -86,15 +77,3 @@ def check_model_archive(path: str | os.PathLike[str], producer: str) -> None:
         raise quarantine(path, f"not a readable model ({error})", producer) from None
     if damaged is not None:
         raise quarantine(path, f"not a readable model (member {damaged} is damaged)", producer)
-
-
-def load_checked_demos(path: str | os.PathLike[str]) -> Any:
-    """Demonstrations from ``path``; a corrupt file is set aside for ``sample_demos``."""
-    from cpd.demos import DemoFormatError, load_demos
-
-    path = Path(path)
-    _check_readable(path)
-    try:
-        return load_demos(path)
-    except DemoFormatError as error:
-        raise quarantine(path, f"corrupt demonstrations ({error})", "sample_demos") from None

@@ -54,7 +54,7 @@ def _avg(cells: _Cells, strategy: str, memory_size: str):
 
 
 def check_findings(comparison: pd.DataFrame, stream: Sequence[str]) -> list[Finding]:
-    """The five findings of the paper, checked on ``comparison`` (see :mod:`cpd.paper`)."""
+    """The five findings of the paper, checked on ``comparison`` (see :mod:`cpd.results.paper`)."""
     cells = _Cells(comparison)
     last = stream[-1]
     findings = []

@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from cpd.provenance import sha256_file
+from cpd.store.provenance import sha256_file
 
 MANIFEST_NAME = "manifest.json"
 CHECKPOINT_SUFFIX = ".ckpt"
@@ -45,7 +45,7 @@ def _json_provenance(path: Path) -> dict[str, Any] | None:
 
 
 def _h5_provenance(path: Path) -> dict[str, Any] | None:
-    from cpd.demos import read_provenance  # h5py only where demonstrations are read
+    from cpd.demos.format import read_provenance  # h5py only where demonstrations are read
 
     attributes = read_provenance(path)
     provenance: dict[str, Any] = dict(attributes)

@@ -2,7 +2,7 @@
 
 The report embeds HTML files but offers CSV and Markdown only as downloads. The
 Markdown this package writes is simple (headings, paragraphs, pipe tables from
-``cpd.tables.to_markdown``), so a small converter covers it without a new
+``cpd.results.tables.to_markdown``), so a small converter covers it without a new
 dependency.
 """
 
@@ -12,7 +12,7 @@ import html
 import os
 import re
 
-from cpd.provenance import atomic_path
+from cpd.store.provenance import atomic_path
 
 _STYLE = (
     "body{font-family:sans-serif;margin:1em}table{border-collapse:collapse;margin:0.5em 0}"

@@ -1,4 +1,4 @@
-"""PPO experts: training with evaluation and resumable checkpoints, and seed selection.
+"""Training one PPO expert, with evaluation and resumable checkpoints.
 
 One expert is one (object, seed) pair trained with stable-baselines3 PPO
 (``MlpPolicy`` defaults: separate [64, 64] tanh networks). After every PPO
@@ -16,17 +16,13 @@ the object leaving the hand).
 
 from __future__ import annotations
 
-import csv
 import functools
-import json
 import logging
 import operator
-import pickle
-import random
 import shutil
 import time
-from collections.abc import Mapping, Sequence
-from dataclasses import asdict, dataclass, field
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
@@ -39,14 +35,20 @@ from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv
 
 from cpd.cluster import ExpertLock, slice_callback
-from cpd.codehash import environment
 from cpd.config import PhysicsConfig, PPOConfig
-from cpd.evaluate import make_env, run_episodes
-from cpd.provenance import Provenance, atomic_path, config_hash, sha256_file, write_json
+from cpd.experts.checkpoints import (
+    Checkpoints,
+    Evaluation,
+    TrainingState,
+    capture_rng,
+    restore_rng,
+    write_evaluations,
+)
+from cpd.sim.evaluate import make_env, run_episodes
+from cpd.store.codehash import environment
+from cpd.store.provenance import Provenance, atomic_path, config_hash, write_json
 
 log = logging.getLogger(__name__)
-
-EVALUATION_COLUMNS = ("steps", "return", "score", "return_std", "score_std")
 """Columns of ``evaluations.csv``: the learning curve (``score`` in degrees)."""
 
 
@@ -58,43 +60,6 @@ class ExpertFiles:
     final_model: Path
     evaluations: Path
     meta: Path
-
-
-@dataclass(frozen=True)
-class Evaluation:
-    """One point of the learning curve: mean deterministic return and score at ``steps``."""
-
-    steps: int
-    mean_return: float
-    mean_score: float  # degrees
-    return_std: float
-    score_std: float
-
-    def row(self) -> dict[str, float]:
-        return dict(
-            zip(
-                EVALUATION_COLUMNS,
-                (self.steps, self.mean_return, self.mean_score, self.return_std, self.score_std),
-                strict=True,
-            )
-        )
-
-
-@dataclass
-class TrainingState:
-    """Everything beyond the model zip that a resumed training needs."""
-
-    fingerprint: str
-    num_timesteps: int
-    evaluations: list[Evaluation] = field(default_factory=list)
-    rng: dict[str, Any] = field(default_factory=dict)
-
-    @property
-    def best(self) -> Evaluation | None:
-        """The evaluation with the highest mean return (the earliest among ties)."""
-        if not self.evaluations:
-            return None
-        return max(self.evaluations, key=lambda e: (e.mean_return, -e.steps))
 
 
 @dataclass(frozen=True)
@@ -112,86 +77,6 @@ class TrainResult:
     final_score: float  # degrees
     wall_s: float
     steps_per_s: float
-
-
-def _capture_rng(env: DummyVecEnv) -> dict[str, Any]:
-    return {
-        "python": random.getstate(),
-        "numpy": np.random.get_state(),
-        "torch": torch.get_rng_state(),
-        # Checkpoints follow the reset that began each env's current episode;
-        # the resumed job's first reset must draw that episode's start again.
-        "envs": [e.unwrapped.reset_rng_state for e in env.envs],
-    }
-
-
-def _restore_rng(env: DummyVecEnv, rng: Mapping[str, Any]) -> None:
-    random.setstate(rng["python"])
-    np.random.set_state(rng["numpy"])
-    torch.set_rng_state(rng["torch"])
-    for e, state in zip(env.envs, rng["envs"], strict=True):
-        generator = np.random.Generator(np.random.PCG64())
-        generator.bit_generator.state = state
-        e.unwrapped.np_random = generator
-
-
-class Checkpoints:
-    """A directory of training checkpoints, one subdirectory per PPO update.
-
-    ``latest.json`` names the newest complete checkpoint and is replaced
-    atomically, so a job killed while saving still finds the previous one.
-    A checkpoint whose fingerprint (hash of the settings, code and environment)
-    differs from the current job's is ignored: changed settings must not resume old work.
-    """
-
-    def __init__(self, directory: Path, fingerprint: str) -> None:
-        self.directory = Path(directory)
-        self.fingerprint = fingerprint
-
-    @property
-    def _pointer(self) -> Path:
-        return self.directory / "latest.json"
-
-    def latest(self) -> tuple[Path, TrainingState] | None:
-        """The newest checkpoint directory and its state, or None if there is none usable."""
-        if not self._pointer.is_file():
-            return None
-        pointer = json.loads(self._pointer.read_text())
-        step_dir = self.directory / pointer["checkpoint"]
-        # Compared before unpickling: state written by other code may not load.
-        if pointer.get("fingerprint") != self.fingerprint:
-            log.warning("ignoring checkpoint %s: made with other settings or code", step_dir)
-            return None
-        with open(step_dir / "state.pkl", "rb") as handle:
-            state: TrainingState = pickle.load(handle)
-        return step_dir, state
-
-    def save(self, model: PPO, state: TrainingState, best_model: Path | None) -> Path:
-        """Write model, state and the best model so far as the newest checkpoint."""
-        step_dir = self.directory / f"step{state.num_timesteps:012d}"
-        partial = self.directory / f".{step_dir.name}.partial"
-        shutil.rmtree(partial, ignore_errors=True)
-        partial.mkdir(parents=True)
-        model.save(partial / "model.zip")
-        if best_model is not None:
-            shutil.copyfile(best_model, partial / "best_model.zip")
-        with open(partial / "state.pkl", "wb") as handle:
-            pickle.dump(state, handle)
-        shutil.rmtree(step_dir, ignore_errors=True)
-        partial.rename(step_dir)
-        pointer = {
-            "checkpoint": step_dir.name,
-            "steps": state.num_timesteps,
-            "fingerprint": state.fingerprint,
-        }
-        write_json(self._pointer, pointer)
-        for old in self.directory.glob("step*"):
-            if old != step_dir:
-                shutil.rmtree(old)
-        return step_dir
-
-    def remove(self) -> None:
-        shutil.rmtree(self.directory, ignore_errors=True)
 
 
 def _duration(seconds: float) -> str:
@@ -270,7 +155,7 @@ class _ExpertCallback(BaseCallback):
             if self.state.best is evaluation:
                 with atomic_path(self.best_path) as tmp:
                     self.model.save(tmp)
-        self.state.rng = _capture_rng(self.training_env)
+        self.state.rng = capture_rng(self.training_env)
         best = self.best_path if self.best_path.is_file() else None
         self.checkpoints.save(self.model, self.state, best)
         self._log_progress(time.monotonic())
@@ -321,29 +206,6 @@ def new_model(
     )
 
 
-def write_evaluations(path: Path, evaluations: Sequence[Evaluation]) -> None:
-    """The learning curve as CSV (:data:`EVALUATION_COLUMNS`), written atomically."""
-    with atomic_path(path) as tmp, open(tmp, "w", newline="") as handle:
-        writer = csv.DictWriter(handle, fieldnames=EVALUATION_COLUMNS)
-        writer.writeheader()
-        writer.writerows(e.row() for e in evaluations)
-
-
-def read_evaluations(path: Path) -> list[Evaluation]:
-    """Read a learning curve written by :func:`write_evaluations`."""
-    with open(path, newline="") as handle:
-        return [
-            Evaluation(
-                int(row["steps"]),
-                float(row["return"]),
-                float(row["score"]),
-                float(row["return_std"]),
-                float(row["score_std"]),
-            )
-            for row in csv.DictReader(handle)
-        ]
-
-
 class _Evaluator:
     """Deterministic evaluation on one environment kept for the whole training."""
 
@@ -373,7 +235,7 @@ def _start_or_resume(
     # reset seed on it, and the first reset must draw from the restored state.
     model = PPO.load(step_dir / "model.zip", device="cpu")
     model.set_env(env)
-    _restore_rng(env, state.rng)
+    restore_rng(env, state.rng)
     if (step_dir / "best_model.zip").is_file():
         shutil.copyfile(step_dir / "best_model.zip", best_path)
     return model, state
@@ -475,64 +337,3 @@ def train_expert(
         best.steps,
     )
     return result
-
-
-@dataclass(frozen=True)
-class Candidate:
-    """One trained seed of an object's expert, as seen by selection."""
-
-    seed: int
-    best_step: int
-    best_return: float
-    best_score: float  # degrees
-    final_return: float
-    final_score: float  # degrees
-    model_sha256: str
-
-
-@dataclass(frozen=True)
-class Selection:
-    """The chosen expert of one object and every candidate's figures."""
-
-    object_name: str
-    seed: int
-    candidates: list[Candidate]
-
-    def to_dict(self) -> dict[str, Any]:
-        return {
-            "object": self.object_name,
-            "seed": self.seed,
-            "candidates": [asdict(c) for c in self.candidates],
-        }
-
-
-def select_expert(
-    object_name: str, metas: Mapping[int, Path], models: Mapping[int, Path]
-) -> Selection:
-    """Pick the seed with the best evaluation return (lowest seed among ties).
-
-    ``metas`` and ``models`` map each seed to its ``meta.json`` and ``best_model.zip``.
-    """
-    candidates = []
-    for seed in sorted(metas):
-        result = json.loads(Path(metas[seed]).read_text())["result"]
-        candidates.append(
-            Candidate(
-                seed=seed,
-                best_step=int(result["best_step"]),
-                best_return=float(result["best_return"]),
-                best_score=float(result["best_score"]),
-                final_return=float(result["final_return"]),
-                final_score=float(result["final_score"]),
-                model_sha256=sha256_file(models[seed]),
-            )
-        )
-    if not candidates:
-        raise ValueError(f"select_expert: no candidate seeds for {object_name!r}")
-    chosen = max(candidates, key=lambda c: (c.best_return, -c.seed))
-    return Selection(object_name=object_name, seed=chosen.seed, candidates=candidates)
-
-
-def load_expert(path: Path) -> PPO:
-    """A trained expert, for sampling demonstrations or evaluation (CPU, no environment)."""
-    return PPO.load(path, device="cpu")

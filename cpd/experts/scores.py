@@ -1,0 +1,97 @@
+"""The selected expert's per-episode scores, measured as students are evaluated.
+
+Each expert is scored on its own object with the evaluation seed of every run
+(``cpd.seeds.expert_evaluation_seed``), at the config's physics and at the
+reference physics; the tables' expert row reads these files.
+"""
+
+from __future__ import annotations
+
+import csv
+import os
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from cpd.config import PhysicsConfig
+from cpd.sim.evaluate import (
+    EpisodeStats,
+    episode_seeds,
+    evaluate_policy,
+)
+from cpd.store.inputs import load_model
+from cpd.store.rows import format_score, write_rows
+
+EXPERT_SCORE_COLUMNS = (
+    "object",
+    "episode",
+    "reset_seed",
+    "return",
+    "score",
+    "length",
+    "return_reference",
+    "score_reference",
+)
+
+
+def evaluate_expert(
+    model_path: str | os.PathLike[str],
+    object_name: str,
+    episodes: int,
+    seed: int,
+    physics: PhysicsConfig,
+) -> EpisodeStats:
+    """An expert's deterministic rollouts on its own object, as students are evaluated."""
+    model = load_model(model_path, producer="select_expert")
+    return evaluate_policy(model, object_name, physics, episodes, seed)
+
+
+def write_expert_scores(
+    path: str | os.PathLike[str],
+    object_name: str,
+    stats: EpisodeStats,
+    reference: EpisodeStats,
+    seed: int,
+) -> None:
+    """Per-episode expert results as CSV (``EXPERT_SCORE_COLUMNS``), written atomically.
+
+    ``stats`` at the config's physics, ``reference`` the same reset seeds at the
+    reference physics.
+    """
+    n_episodes = int(stats.scores.shape[0])
+    if reference.scores.shape[0] != n_episodes:
+        raise ValueError(
+            f"{object_name}: {reference.scores.shape[0]} reference episodes, {n_episodes} others"
+        )
+    reset_seeds = episode_seeds(seed, n_episodes)
+    rows = [
+        {
+            "object": object_name,
+            "episode": k,
+            "reset_seed": reset_seeds[k],
+            "return": format_score(stats.returns[k]),
+            "score": format_score(stats.scores[k]),
+            "length": int(stats.lengths[k]),
+            "return_reference": format_score(reference.returns[k]),
+            "score_reference": format_score(reference.scores[k]),
+        }
+        for k in range(n_episodes)
+    ]
+    write_rows(Path(path), EXPERT_SCORE_COLUMNS, rows)
+
+
+def read_expert_score(path: str | os.PathLike[str], column: str = "score") -> float:
+    """Mean of ``column`` (``score`` or ``score_reference``, degrees) in a ``scores.csv``."""
+    with open(path, newline="") as handle:
+        scores = [float(row[column]) for row in csv.DictReader(handle)]
+    if not scores:
+        raise ValueError(f"{path}: no evaluation episode")
+    return float(np.mean(scores))
+
+
+def read_expert_scores(
+    stream: Sequence[str], paths: Sequence[str | os.PathLike[str]], column: str = "score"
+) -> dict[str, float]:
+    """The experts' mean scores (degrees) by object; ``paths`` in stream order."""
+    return {name: read_expert_score(path, column) for name, path in zip(stream, paths, strict=True)}
