@@ -12,8 +12,8 @@ import pytest
 import yaml
 from conftest import REPO, SMOKE, SMOKE_RESULTS, copy_workflow, snakemake
 
-from cpd.cache import CACHE_ENV, OutputCache, job_key
-from cpd.inputs import quarantine
+from cpd.store.cache import CACHE_ENV, OutputCache, job_key
+from cpd.store.inputs import quarantine
 
 TABLE = f"{SMOKE_RESULTS}/tables/cpd_M100.csv"
 

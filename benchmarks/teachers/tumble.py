@@ -20,8 +20,8 @@ from sb3_contrib import TQC
 from stable_baselines3 import PPO, SAC
 
 from cpd.config import Config, load_config
-from cpd.continual import expert_evaluation_seed
-from cpd.evaluate import episode_seeds
+from cpd.seeds import expert_evaluation_seed
+from cpd.sim.evaluate import episode_seeds
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from expert_recipes import RECIPES, recipe_env
