@@ -122,6 +122,32 @@ def read_yaml(path: str | Path) -> Any:
         raise ConfigError(f"{path}: {error}") from None
 
 
+PAPER_DEMO_EPISODES = 1000
+"""Episodes per demonstration in the paper: its M = 10 / 100 / 1000 are 1% / 10% / 100%."""
+
+
+def scale_name(paths: Iterable[str | Path]) -> str:
+    """The scale a run's config files make: the last shipped overlay (``workflow/configs/
+    NAME.yaml``), else ``default`` (``config.yaml`` plus the user's own overlays, if any)."""
+    shipped = [Path(p).stem for p in paths if Path(p).parent.name == "configs"]
+    return shipped[-1] if shipped else "default"
+
+
+def memory_note(memory_sizes: Iterable[int], demo_episodes: int) -> str:
+    """What each M means here beside the paper (a share of one demonstration)."""
+    shares = ", ".join(
+        f"M = {m}: {min(m, demo_episodes) / demo_episodes:.0%} here, "
+        f"{min(m, PAPER_DEMO_EPISODES) / PAPER_DEMO_EPISODES:.0%} in the paper"
+        for m in memory_sizes
+    )
+    if demo_episodes == PAPER_DEMO_EPISODES:
+        return f"Memory sizes are the paper's shares of a demonstration ({shares})."
+    return (
+        f"Memory sizes are not the paper's shares: a demonstration has {demo_episodes} "
+        f"episodes here, {PAPER_DEMO_EPISODES} in the paper ({shares})."
+    )
+
+
 def check_config_files(paths: Iterable[str | Path]) -> None:
     """Parse every config file strictly (duplicate keys, syntax) before Snakemake uses them.
 

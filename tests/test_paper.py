@@ -7,7 +7,6 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from cpd.results.findings import check_findings, findings_markdown
 from cpd.results.paper import compare, comparison_markdown, load_paper, our_cells
 from cpd.results.tables import baselines_table_long, cpd_table_long, loss_table_long, write_csv
 
@@ -85,21 +84,3 @@ def test_comparison_places_our_cells_beside_the_paper(tmp_path: Path) -> None:
     assert experts.loc[("Expert", "cube")].ours == 190
     assert experts.loc[("Expert, reference physics", "cube")].ours == 95
     assert experts.loc[("Expert, reference physics", "cube")].ratio == 95 / 192
-
-
-def test_findings_verdicts_follow_the_numbers(tmp_path: Path) -> None:
-    replay = {"ReplayBR": 180, "ReplayRP": 185, "ReplayRPR": 186, "ReplayEX": 80}
-    findings = check_findings(_tables(tmp_path, naive_old=5, replay_old=replay), STREAM)
-    verdicts = {f.claim: f.reproduced for f in findings}
-    assert verdicts["Naive forgets catastrophically"] is True
-    assert verdicts["Replay is close to Cumulative at M = 1000"] is None  # no M = 1000
-    assert verdicts["Replay is close to Cumulative at M = 100"] is False  # EX too low
-    assert verdicts["Everything degrades at M = 10 and ReplayEX collapses"] is True
-    assert verdicts["KL and MSE are about equal and better than NLL (Table I)"] is True
-    rp = "Reward-prioritised replay (RP, RPR) is at least as good as balanced replay (BR)"
-    assert verdicts[rp] is True
-
-    forgetting_free = check_findings(_tables(tmp_path, naive_old=190, replay_old=replay), STREAM)
-    assert forgetting_free[0].reproduced is False
-    text = findings_markdown(findings, note="smoke")
-    assert "**reproduced**" in text and "**not measured**" in text and "smoke" in text

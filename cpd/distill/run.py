@@ -33,7 +33,13 @@ from cpd.distill import (
     make_strategy,
     make_student,
 )
-from cpd.distill.scores import JOINT, JOINT_EXPERIENCE, ScoreMatrix, write_scores
+from cpd.distill.scores import (
+    JOINT,
+    JOINT_EXPERIENCE,
+    ScoreMatrix,
+    write_episode_scores,
+    write_scores,
+)
 from cpd.seeds import (
     STRATEGY_STREAM,
     STUDENT_STREAM,
@@ -62,6 +68,7 @@ UNUSED_PRIORITY = "return"
 
 STUDENT_FILE = "student.zip"
 SCORES_FILE = "scores.csv"
+EPISODES_FILE = "episodes.csv"
 TRAIN_LOG_FILE = "train_log.csv"
 META_FILE = "meta.json"
 
@@ -108,6 +115,7 @@ class RunFiles:
 
     student: Path
     scores: Path
+    episodes: Path  # every evaluation episode behind ``scores``
     train_log: Path
     meta: Path
     students_after: tuple[Path, ...]  # one per experience
@@ -118,6 +126,7 @@ class RunFiles:
         return cls(
             student=out / STUDENT_FILE,
             scores=out / SCORES_FILE,
+            episodes=out / EPISODES_FILE,
             train_log=out / TRAIN_LOG_FILE,
             meta=out / META_FILE,
             students_after=tuple(
@@ -295,6 +304,7 @@ def run_stream(
     label = f"{strategy}{'' if memory_size is None else f' M{memory_size}'} {loss} run {run}"
     progress = _Progress(label, len(stream), distill_cfg.epochs)
     scores = np.zeros((len(stream), len(objects)), dtype=np.float64)
+    episodes = np.zeros((len(stream), len(objects), eval_cfg.episodes), dtype=np.float64)
     train_log: list[EpochRecord] = []
     data_sizes: list[dict[str, int]] = []
     for i, experience in enumerate(stream):
@@ -322,6 +332,7 @@ def run_stream(
             student, objects, physics_cfg, eval_cfg.episodes, seeds.evaluation[i]
         )
         scores[i] = [row[name].mean_score for name in objects]
+        episodes[i] = [row[name].scores for name in objects]
         summary = ", ".join(
             f"{name} {score:.1f}" for name, score in zip(objects, scores[i], strict=True)
         )
@@ -331,6 +342,7 @@ def run_stream(
     with atomic_path(files.student) as tmp:
         shutil.copyfile(files.students_after[-1], tmp)
     write_scores(files.scores, matrix)
+    write_episode_scores(files.episodes, matrix, episodes)
     write_rows(files.train_log, TRAIN_LOG_COLUMNS, [asdict(r) for r in train_log])
     wall_s = time.monotonic() - start
     provenance = make_provenance(

@@ -25,6 +25,14 @@ SCORE_INDEX_COLUMNS = ("experience", "trained_on")
 """Leading columns of ``scores.csv``; one column per evaluated object follows (degrees)."""
 
 
+EPISODE_COLUMNS = ("experience", "trained_on", "object", "episode", "score")
+"""Columns of ``episodes.csv``: every evaluation episode behind ``scores.csv`` (degrees).
+
+Episode ``k`` starts from the same reset seed in every row, run and strategy
+(common random numbers), so per-episode differences between settings pair up.
+"""
+
+
 @dataclass(frozen=True)
 class ScoreMatrix:
     """``scores[i, j]``: degrees of the student after experience ``i`` on ``objects[j]``."""
@@ -88,6 +96,50 @@ def read_stream_scores(
             f"expected {list(expected_rows)} x {list(stream)}; rerun it with this config"
         )
     return matrix.scores
+
+
+def write_episode_scores(
+    path: str | os.PathLike[str], matrix: ScoreMatrix, episodes: np.ndarray
+) -> None:
+    """Write ``episodes[i, j, k]`` (experience, object, episode; degrees) as ``episodes.csv``."""
+    n_rows, n_objects = len(matrix.experiences), len(matrix.objects)
+    if episodes.shape[:2] != (n_rows, n_objects):
+        raise ValueError(
+            f"episode scores of shape {episodes.shape} for a {n_rows} x {n_objects} matrix"
+        )
+    rows = [
+        {
+            "experience": i,
+            "trained_on": name,
+            "object": obj,
+            "episode": k,
+            "score": format_score(episodes[i, j, k]),
+        }
+        for i, name in enumerate(matrix.experiences)
+        for j, obj in enumerate(matrix.objects)
+        for k in range(episodes.shape[2])
+    ]
+    write_rows(Path(path), EPISODE_COLUMNS, rows)
+
+
+def read_episode_scores(path: str | os.PathLike[str], stream: Sequence[str]) -> np.ndarray:
+    """``episodes[i, j, k]`` (degrees) from an ``episodes.csv``, columns in ``stream`` order."""
+    with open(path, newline="") as handle:
+        reader = csv.DictReader(handle)
+        if tuple(reader.fieldnames or ()) != EPISODE_COLUMNS:
+            raise ValueError(
+                f"{path}: columns {reader.fieldnames}, expected {list(EPISODE_COLUMNS)}"
+            )
+        rows = list(reader)
+    n_rows = 1 + max(int(r["experience"]) for r in rows)
+    n_episodes = 1 + max(int(r["episode"]) for r in rows)
+    column = {name: j for j, name in enumerate(stream)}
+    episodes = np.full((n_rows, len(stream), n_episodes), np.nan)
+    for r in rows:
+        episodes[int(r["experience"]), column[r["object"]], int(r["episode"])] = float(r["score"])
+    if np.isnan(episodes).any():
+        raise ValueError(f"{path}: not every (experience, object, episode) has a score")
+    return episodes
 
 
 def read_score_runs(

@@ -83,8 +83,12 @@ def compare(paper: pd.DataFrame, ours: pd.DataFrame) -> pd.DataFrame:
     return joined[COMPARISON_COLUMNS].reset_index(drop=True)
 
 
-def comparison_markdown(comparison: pd.DataFrame) -> str:
-    """One Markdown table per paper table, cells as "ours [ci] / paper (ratio)"."""
+def comparison_markdown(comparison: pd.DataFrame, title_note: str = "", cpd_note: str = "") -> str:
+    """One Markdown table per paper table, cells as "ours [ci] / paper (ratio)".
+
+    ``title_note`` follows the title (e.g. the scale); ``cpd_note`` heads Table III
+    (e.g. where the memory sizes are not the paper's shares of a demonstration).
+    """
     titles = {
         "experts": "Experts (degrees)",
         "loss": "Table I: losses",
@@ -96,16 +100,15 @@ def comparison_markdown(comparison: pd.DataFrame) -> str:
         cells = comparison[comparison["table"] == table]
         if cells.empty:
             continue
-        lines = [
-            f"## {title}",
-            "",
-            "| key | M | experience | object | ours [95% CI] | paper | ratio |",
-        ]
+        lines = [f"## {title}", ""]
+        if table == "cpd" and cpd_note:
+            lines += [cpd_note, ""]
+        lines.append("| key | M | experience | object | ours [95% CI] | paper | ratio |")
         lines.append("|---|---|---|---|---|---|---|")
         for cell in cells.itertuples():
             interval = (
                 f" [{round(cell.ci_low)}, {round(cell.ci_high)}]"
-                if np.isfinite(cell.ci_low)
+                if np.isfinite(cell.ci_low) and cell.ci_low != cell.ci_high
                 else ""
             )
             ratio = f"{cell.ratio:.2f}".replace("-0.00", "0.00")
@@ -115,4 +118,5 @@ def comparison_markdown(comparison: pd.DataFrame) -> str:
                 f"| {round(cell.ours)}{interval} | {round(cell.paper)} | {ratio} |"
             )
         sections.append("\n".join(lines))
-    return "# Our results beside the paper's\n\n" + "\n\n".join(sections) + "\n"
+    title = f"# Our results beside the paper's{title_note}"
+    return title + "\n\n" + "\n\n".join(sections) + "\n"

@@ -4,7 +4,7 @@
 from pathlib import Path
 from types import SimpleNamespace
 
-from cpd.config import Config
+from cpd.config import Config, scale_name
 from cpd.distill.run import relevant_distill_settings
 from cpd.store.codehash import rule_code
 from cpd.store.provenance import canonical, set_aside_stale
@@ -14,6 +14,9 @@ from cpd.store.provenance import canonical, set_aside_stale
 # rollouts) fail here, before any job runs.
 CONFIG = Config.from_dict(config)
 
+
+# Which scale the config files make (smoke, default, paper): pages and tables say it.
+SCALE = scale_name(["config.yaml", *workflow.overwrite_configfiles])
 
 # Each scale writes its own tree (results_dir, logs_dir), so running one scale
 # never replaces another's results.
@@ -122,6 +125,7 @@ def cpd_run_files(run_dir):
     return {
         "student": f"{run_dir}/student.zip",
         "scores": f"{run_dir}/scores.csv",
+        "episodes": f"{run_dir}/episodes.csv",
         "train_log": f"{run_dir}/train_log.csv",
         "meta": f"{run_dir}/meta.json",
     }
@@ -206,19 +210,20 @@ FIGURE = {
 }
 
 
-def cpd_scores(strategy, memory_size, loss, run):
-    """scores.csv of one run: the one place that knows which strategies depend on M."""
+def cpd_scores(strategy, memory_size, loss, run, kind="scores"):
+    """scores.csv (or another file ``kind`` of cpd_run_files) of one run: the one place
+    that knows which strategies depend on M."""
     if strategy == "Joint":
-        return CPD_RUN["joint"]["scores"].format(loss=loss, run=run)
+        return CPD_RUN["joint"][kind].format(loss=loss, run=run)
     if strategy in BASELINE_STRATEGIES:
-        return CPD_RUN["baseline"]["scores"].format(strategy=strategy, loss=loss, run=run)
-    return CPD_RUN["replay"]["scores"].format(strategy=strategy, M=memory_size, loss=loss, run=run)
+        return CPD_RUN["baseline"][kind].format(strategy=strategy, loss=loss, run=run)
+    return CPD_RUN["replay"][kind].format(strategy=strategy, M=memory_size, loss=loss, run=run)
 
 
-def score_runs(strategy, memory_size=None, loss=None):
+def score_runs(strategy, memory_size=None, loss=None, kind="scores"):
     """scores.csv of every run of a setting; the continual strategies' loss by default."""
     loss = CONFIG.distill.loss if loss is None else loss
-    return [cpd_scores(strategy, memory_size, loss, run) for run in range(CONFIG.runs)]
+    return [cpd_scores(strategy, memory_size, loss, run, kind) for run in range(CONFIG.runs)]
 
 
 def expert_scores():
@@ -347,13 +352,29 @@ def configured(wildcards):
     return []
 
 
+def episode_settings():
+    """Every setting the findings compare, by name, with each run's episodes.csv: the
+    replay strategies and Cumulative per memory size, Naive, and Joint per loss."""
+    settings = {}
+    for strategy in CONFIG.strategies:
+        sizes = CONFIG.memory_sizes if strategy in REPLAY_STRATEGIES else [None]
+        for m in sizes:
+            name = strategy if m is None else f"{strategy}_M{m}"
+            settings[name] = score_runs(strategy, m, kind="episodes")
+    for loss in CONFIG.losses:
+        settings[f"Joint_{loss}"] = score_runs("Joint", loss=loss, kind="episodes")
+    return settings
+
+
 def paper_comparison_inputs():
-    """Every long table (each memory size, losses, baselines) and the experts' scores."""
+    """Every long table (each memory size, losses, baselines), the experts' scores and
+    the episodes of every compared setting (episodes_{setting})."""
     return {
         **{f"cpd_M{m}": CPD_TABLE["long"].format(M=m) for m in CONFIG.memory_sizes},
         "loss": LOSS_TABLE["long"],
         "baselines": BASELINES_TABLE["long"],
         "experts": expert_scores(),
+        **{f"episodes_{name}": paths for name, paths in episode_settings().items()},
     }
 
 # One colour scale for every score heatmap (degrees, centred on 0), so colours

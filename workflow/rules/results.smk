@@ -169,6 +169,11 @@ rule paper_comparison:
     params:
         memory_sizes=list(CONFIG.memory_sizes),
         stream=list(CONFIG.objects),
+        settings=list(episode_settings()),
+        runs=CONFIG.runs,
+        episodes=CONFIG.eval.episodes,
+        demo_episodes=CONFIG.demos.episodes,
+        scale=SCALE,
         code=code_of("paper_comparison"),
     log:
         log_path("paper_comparison", "paper_comparison"),

@@ -1,38 +1,65 @@
 """Every cell we produce beside the paper's, and the paper's findings checked;
 see cpd.results.paper and cpd.results.findings."""
 
+import numpy as np
+
+from cpd.config import memory_note
+from cpd.distill.scores import read_episode_scores
 from cpd.experts.scores import read_expert_scores
-from cpd.results.findings import check_findings, findings_markdown
+from cpd.results.findings import (
+    Evidence,
+    check_findings,
+    findings_markdown,
+    power_markdown,
+    settings_of,
+)
 from cpd.results.html import write_html
 from cpd.results.paper import compare, comparison_markdown, load_paper, our_cells
 from cpd.results.tables import write_csv
 from cpd.store.provenance import atomic_path, log_to
 
 log_to(snakemake.log[0])
-stream = snakemake.params.stream
+params = snakemake.params
+stream = params.stream
+experts = read_expert_scores(stream, snakemake.input.experts)
 ours = our_cells(
-    {m: snakemake.input[f"cpd_M{m}"] for m in snakemake.params.memory_sizes},
+    {m: snakemake.input[f"cpd_M{m}"] for m in params.memory_sizes},
     snakemake.input.loss,
     snakemake.input.baselines,
     {
-        "Expert": read_expert_scores(stream, snakemake.input.experts),
+        "Expert": experts,
         "Expert, reference physics": read_expert_scores(
             stream, snakemake.input.experts, "score_reference"
         ),
     },
 )
 comparison = compare(load_paper(), ours)
+scale = f" (scale: {params.scale}, {params.runs} runs x {params.episodes} episodes)"
+memory = memory_note(params.memory_sizes, params.demo_episodes)
 write_csv(comparison, snakemake.output.table)
 with atomic_path(snakemake.output.markdown) as tmp:
-    tmp.write_text(comparison_markdown(comparison), encoding="utf-8")
-note = (
-    f"Stream {', '.join(stream)}; memory sizes {snakemake.params.memory_sizes}. "
-    "Ours: mean over runs with a 95% bootstrap interval. Table I is built from Joint "
-    "training (one experience with every demonstration), see docs/design.md. Experts are scored "
-    "at the config's physics and at the reference physics (substep 0.0004 s, 50 solver "
-    "iterations, settling reset): the paper's experts are at the latter."
+    tmp.write_text(comparison_markdown(comparison, scale, memory), encoding="utf-8")
+
+episodes = {
+    name: [read_episode_scores(path, stream) for path in snakemake.input[f"episodes_{name}"]]
+    for name in params.settings
+}
+evidence = Evidence(
+    settings_of(episodes),
+    experts_mean=float(np.mean(list(experts.values()))),
+    n_runs=params.runs,
+    smoke=params.scale == "smoke",
 )
+note = (
+    f"Stream {', '.join(stream)}. {memory} Ours: mean over {params.runs} runs x "
+    f"{params.episodes} evaluation episodes; intervals are 95% two-level bootstrap "
+    "intervals (runs, then episodes within runs, resampled; settings paired by run and "
+    "episode, which share seeds and starts). Table I is built from Joint training (one "
+    "experience with every demonstration), see docs/design.md."
+)
+text = findings_markdown(check_findings(evidence), scale, note)
+text += "\n" + power_markdown(evidence.samples, params.runs, params.episodes) + "\n"
 with atomic_path(snakemake.output.findings) as tmp:
-    tmp.write_text(findings_markdown(check_findings(comparison, stream), note), encoding="utf-8")
-write_html(snakemake.output.markdown, snakemake.output.html, "Against the paper")
-write_html(snakemake.output.findings, snakemake.output.findings_html, "Findings")
+    tmp.write_text(text, encoding="utf-8")
+write_html(snakemake.output.markdown, snakemake.output.html, f"Against the paper{scale}")
+write_html(snakemake.output.findings, snakemake.output.findings_html, f"Findings{scale}")
