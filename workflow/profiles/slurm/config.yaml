@@ -48,7 +48,7 @@ set-threads:
 set-resources:
   train_expert:
     # 4e6 steps: 21 h (cube) to 32 h (teddy) of CPU; 28-86 h wall under this
-    # machine's load. Requested: slices of 24 h (most partitions allow it), each
+    # machine's load. Requested: slices of 24 h (many partitions allow it), each
     # stopping after a checkpoint when the next update (100k steps: 32-48 min
     # of CPU, up to 129 min wall here) would not fit, so a slice trains at
     # least 24 h - 66 min (- 166 min at that wall time); the 5 attempts give an
