@@ -167,12 +167,13 @@ def refusal(
     retries: int,
     profile: str = PROFILE,
     default_partition: str | None = None,
+    partitions: Partitions | None = None,
 ) -> str:
     """The message that stops a run whose jobs would wait forever, and what fixes it."""
     lines = [
-        f"cpd: refusing to submit: {len(over)} rule(s) ask for more time than their Slurm "
-        "partition's MaxTime, and Slurm (EnforcePartLimits=NO, its default) would keep "
-        "their jobs pending forever (PartitionTimeLimit) while Snakemake waits:"
+        f"cpd: refusing to submit: {len(over)} rule(s) or group(s) ask for more time than "
+        "their Slurm partition's MaxTime, and Slurm (EnforcePartLimits=NO, its default) "
+        "would keep their jobs pending forever (PartitionTimeLimit) while Snakemake waits:"
     ]
     fixes: dict[str, float] = {}
     new_retries = retries
@@ -183,22 +184,24 @@ def refusal(
             f"({_hours(request.runtime_min or 0)}); partition {partition} allows "
             f"{limit:g} min ({_hours(limit)})"
         )
-        for rule in request.rules:
-            fixes[rule] = min(fixes.get(rule, limit), limit)
+        if not request.name.startswith("group "):  # a group's members share its limit
+            fixes[request.name] = min(fixes.get(request.name, limit), limit)
         if "train_expert" in request.rules and request.runtime_min is not None:
             new_retries = max(new_retries, slices_retries(request.runtime_min, retries, limit))
     settings = "\n".join(
         f"    {rule}:\n      runtime: {limit:g}" for rule, limit in sorted(fixes.items())
     )
-    lines.append(
-        f"Fix: in {profile}, under set-resources (not --set-resources on the command line: "
-        "it would replace the profile's whole set-resources), set\n" + settings
-    )
+    if fixes:
+        lines.append(
+            f"Fix: in {profile}, under set-resources (not --set-resources on the command "
+            "line: it would replace the profile's whole set-resources), set\n" + settings
+        )
     grouped = [request.name for request, _ in over if request.name.startswith("group ")]
     if grouped:
         lines.append(
-            "  (a group job asks for the sum of its members' runtimes: for "
-            f"{', '.join(grouped)}, lower group-components or its members' runtimes)"
+            "Groups: a group job asks for the sum of its members' runtimes; for "
+            f"{', '.join(grouped)}: lower its group-components in {profile}, or its "
+            "members' runtimes."
         )
     if new_retries > retries:
         lines.append(
@@ -206,9 +209,17 @@ def refusal(
             "the partition's MaxTime, each resuming from the last checkpoint, and the "
             "attempts keep the training time the profile gives an expert now."
         )
+    longest = max(request.runtime_min or 0 for request, _ in over)
+    roomy = [
+        name
+        for name, limit in (partitions.max_minutes.items() if partitions else ())
+        if limit is None or limit >= longest
+    ]
     lines.append(
-        'Or choose a partition with a longer MaxTime (sinfo -o "%P %l"): '
-        f"--default-resources slurm_partition=NAME. To skip this check: {CHECK_ENV}=never."
+        "Or choose a partition with a longer MaxTime"
+        + (f" ({', '.join(roomy)} allows all of these)" if roomy else ' (sinfo -o "%P %l")')
+        + f": --default-resources slurm_partition={roomy[0] if roomy else 'NAME'}. "
+        f"To skip this check: {CHECK_ENV}=never."
     )
     return "\n".join(lines)
 
@@ -249,6 +260,7 @@ def check_partition_limits(workflow: Any, run: Any = subprocess.run) -> None:
             workflow.execution_settings.retries,
             profile_setting("set-resources") or PROFILE,
             partitions.default,
+            partitions,
         )
         logger.error(message)
         raise WorkflowError("jobs exceed their partition's MaxTime (see above); nothing submitted")

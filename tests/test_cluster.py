@@ -121,6 +121,16 @@ def test_refusal_names_the_rules_and_the_setting() -> None:
     # 5 attempts of 24 h are kept as 10 slices of 12 h.
     assert "retries: 10 (now 4)" in message
     assert "workflow/profiles/slurm/config.yaml" in message
+    assert 'Or choose a partition with a longer MaxTime (sinfo -o "%P %l")' in message
+
+
+def test_refusal_of_a_group_names_no_member_runtime_and_a_partition_that_fits() -> None:
+    partitions = Partitions({"short": 60, "long": None}, "short")
+    group = Request("group summary (manifest, table_cpd)", ("manifest", "table_cpd"), None, 165, 1)
+    message = refusal(over_limit([group], partitions), 4, "p.yaml", "short", partitions)
+    assert "Fix:" not in message and "runtime: 60" not in message
+    assert "lower its group-components in p.yaml" in message
+    assert "(long allows all of these): --default-resources slurm_partition=long" in message
 
 
 def test_the_run_says_which_config_it_merged() -> None:
