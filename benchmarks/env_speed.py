@@ -20,9 +20,9 @@ import time
 
 import gymnasium as gym
 import numpy as np
-import pybullet as p
 
 import cpd.sim
+from cpd.sim.bullet import pybullet as p
 from cpd.sim.scripted import SCRIPTS
 
 PRESETS = {

@@ -19,10 +19,10 @@ import math
 from pathlib import Path
 
 import numpy as np
-import pybullet as p
 
 from cpd.config import Config, load_config
 from cpd.seeds import expert_evaluation_seed
+from cpd.sim.bullet import pybullet as p
 from cpd.sim.evaluate import episode_seeds, make_env
 from cpd.store.inputs import load_model
 

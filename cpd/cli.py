@@ -130,7 +130,9 @@ def build_parser() -> argparse.ArgumentParser:
         description="Print the tree of artifacts behind ARTIFACT (table -> runs -> "
         "demonstrations -> expert) with stage, config hash, code hash, seed and sha256.",
     )
-    trace.add_argument("artifact")
+    trace.add_argument(
+        "artifact", help="a result file, e.g. results/tables/cpd_M100.csv (relative to --root)"
+    )
     trace.add_argument("--root", default=".", help="workflow directory the paths start from")
     trace.set_defaults(run=_lineage)
 
@@ -140,9 +142,11 @@ def build_parser() -> argparse.ArgumentParser:
         description="Evaluate MODEL.zip (deterministic actions) on OBJECT with the physics "
         "its provenance records; with --record, also write episode 0 as a rerun .rrd.",
     )
-    roll.add_argument("model")
-    roll.add_argument("--object", required=True)
-    roll.add_argument("--episodes", type=int, default=1)
+    roll.add_argument("model", help="a saved policy (.zip): an expert or a student")
+    roll.add_argument("--object", required=True, help="object to rotate, e.g. cube")
+    roll.add_argument(
+        "--episodes", type=int, default=1, help="deterministic episodes to roll out (default 1)"
+    )
     roll.add_argument(
         "--seed", type=int, default=0, help="seed of the episodes' reset seeds (as in evaluation)"
     )
@@ -165,7 +169,13 @@ def build_parser() -> argparse.ArgumentParser:
         description="Delete cache entries not restored or stored for --older-than days "
         "(0: everything), and partial entries that killed writers left.",
     )
-    prune.add_argument("--older-than", type=float, required=True, metavar="DAYS")
+    prune.add_argument(
+        "--older-than",
+        type=float,
+        required=True,
+        metavar="DAYS",
+        help="remove entries not restored or stored for this many days (0: all)",
+    )
     prune.set_defaults(run=_cache_prune)
     check_cache = cache_commands.add_parser(
         "verify",

@@ -31,6 +31,7 @@ import numpy as np
 import torch
 from stable_baselines3 import PPO
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList
+from stable_baselines3.common.logger import Logger
 from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv
 
@@ -290,6 +291,8 @@ def train_expert(
         tracker = _ExpertCallback(state, checkpoints, evaluate, ppo, best_path, progress_interval_s)
         start = time.monotonic()
         if state.num_timesteps < ppo.total_timesteps:
+            # A logger of our own: SB3's default makes an empty /tmp/SB3-* folder per job.
+            model.set_logger(Logger(folder=None, output_formats=[]))
             model.learn(
                 total_timesteps=ppo.total_timesteps - state.num_timesteps,
                 callback=CallbackList([tracker] if callback is None else [tracker, callback]),

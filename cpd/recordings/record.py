@@ -20,11 +20,11 @@ from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
-import pybullet as p
 import rerun as rr
 import rerun.blueprint as rrb
 
 from cpd.sim import ENV_ID, get_object
+from cpd.sim.bullet import pybullet as p
 from cpd.sim.env import ACTION_TIME
 from cpd.sim.scene import N_FINGERS, PLANE_ORIGIN_Z, PLANE_THICKNESS, Scene
 from cpd.store.provenance import atomic_path, sha256_file

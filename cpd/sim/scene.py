@@ -20,8 +20,8 @@ from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 
 import numpy as np
-import pybullet as p
 
+from cpd.sim.bullet import pybullet as p
 from cpd.sim.finger import FingerDefinition, finger_urdf
 from cpd.sim.objects import ObjectSpec
 from cpd.store.provenance import process_alive

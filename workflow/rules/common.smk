@@ -1,6 +1,7 @@
 # Shared by every stage: the typed config, per-stage code hashes, the paths of
 # every artifact (built here only), and input functions.
 
+import sys
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -22,6 +23,31 @@ SCALE = scale_name(["config.yaml", *workflow.overwrite_configfiles])
 # never replaces another's results.
 RESULTS = config["results_dir"]
 LOGS = config["logs_dir"]
+
+
+def targets_outside_results():
+    """Requested files under another scale's results tree (a results*/ folder that is
+    not this config's results_dir): Snakemake alone would only say it knows no rule.
+    Read from the command line, since Snakemake parses this file before it sets its
+    targets."""
+    return [
+        t
+        for t in sys.argv[1:]
+        if t.split("/")[0].startswith("results") and "/" in t and not t.startswith(f"{RESULTS}/")
+    ]
+
+
+if workflow.is_main_process and (misplaced := targets_outside_results()):
+    configs = " + ".join(["config.yaml", *map(str, workflow.overwrite_configfiles)])
+    hint = "workflow/configs/smoke.yaml" if misplaced[0].startswith("results-smoke/") else None
+    sys.exit(
+        f"cpd: {misplaced[0]} is outside this config's results_dir {RESULTS!r} ({configs}). "
+        + (
+            f"Its scale's config is {hint}: put --configfile {hint} after the targets."
+            if hint
+            else f"Ask for {RESULTS}/..., or add the --configfile whose results_dir it is."
+        )
+    )
 
 
 def result(path):
