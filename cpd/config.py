@@ -11,7 +11,7 @@ defaults live in the schema only, so build them from a validated config.
 from __future__ import annotations
 
 import copy
-from collections.abc import Iterable, Iterator, Mapping
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, fields, replace
 from pathlib import Path
 from typing import Any, Self
@@ -131,6 +131,34 @@ def scale_name(paths: Iterable[str | Path]) -> str:
     NAME.yaml``), else ``default`` (``config.yaml`` plus the user's own overlays, if any)."""
     shipped = [Path(p).stem for p in paths if Path(p).parent.name == "configs"]
     return shipped[-1] if shipped else "default"
+
+
+def misplaced_target(
+    arguments: Iterable[str], results_dir: str, configfiles: Sequence[str]
+) -> str | None:
+    """Why a requested ``results*/...`` path cannot be built with these config files, or None.
+
+    Each scale writes its own tree, so ``results-smoke/...`` needs the smoke config;
+    without this the user only hears that no rule produces the file.
+    """
+    shipped = SCHEMA_PATH.parents[1] / "configs"
+    for target in arguments:
+        root = target.split("/", 1)[0]
+        if not root.startswith("results") or "/" not in target or root == results_dir:
+            continue
+        scale = root.removeprefix("results-")
+        if root == "results":
+            fix = "results/ is the default scale's (config.yaml alone): drop the --configfile"
+        elif (shipped / f"{scale}.yaml").is_file():
+            config = f"workflow/configs/{scale}.yaml"
+            fix = f"its config is {config}: put --configfile {config} after the targets"
+        else:
+            fix = f"ask for {results_dir}/..., or add the config whose results_dir is {root}"
+        return (
+            f"{target} is outside this config's results_dir {results_dir!r} "
+            f"({' + '.join(configfiles)}); {fix}."
+        )
+    return None
 
 
 def memory_note(memory_sizes: Iterable[int], demo_episodes: int) -> str:

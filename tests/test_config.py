@@ -10,7 +10,15 @@ import yaml
 from conftest import REPO, snakemake
 
 import cpd.sim
-from cpd.config import Config, ConfigError, PPOConfig, load_config, load_schema, validate_config
+from cpd.config import (
+    Config,
+    ConfigError,
+    PPOConfig,
+    load_config,
+    load_schema,
+    misplaced_target,
+    validate_config,
+)
 from cpd.distill.losses import LOSSES
 from cpd.distill.strategies import STRATEGIES, Priority
 from cpd.distill.trainer import OPTIMIZERS
@@ -147,3 +155,13 @@ def test_workflow_refuses_duplicate_keys_before_planning(workflow_copy: Path) ->
     assert result.returncode != 0
     assert "dup.yaml:2:1: duplicate key 'runs'" in result.stdout
     assert "Job stats" not in result.stdout
+
+
+def test_a_target_of_another_scale_names_the_config_that_makes_it() -> None:
+    smoke = misplaced_target(
+        ["-n", "results-smoke/tables/cpd_M100.csv"], "results", ["config.yaml"]
+    )
+    assert smoke is not None and "put --configfile workflow/configs/smoke.yaml" in smoke
+    default = misplaced_target(["results/tables/cpd_M100.csv"], "results-smoke", ["config.yaml"])
+    assert default is not None and "drop the --configfile" in default
+    assert misplaced_target(["results/tables/cpd_M100.csv", "-j2"], "results", []) is None

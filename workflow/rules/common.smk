@@ -5,7 +5,7 @@ import sys
 from pathlib import Path
 from types import SimpleNamespace
 
-from cpd.config import Config, scale_name
+from cpd.config import Config, misplaced_target, scale_name
 from cpd.distill.run import relevant_distill_settings
 from cpd.store.codehash import rule_code
 from cpd.store.provenance import canonical, set_aside_stale
@@ -25,29 +25,15 @@ RESULTS = config["results_dir"]
 LOGS = config["logs_dir"]
 
 
-def targets_outside_results():
-    """Requested files under another scale's results tree (a results*/ folder that is
-    not this config's results_dir): Snakemake alone would only say it knows no rule.
-    Read from the command line, since Snakemake parses this file before it sets its
-    targets."""
-    return [
-        t
-        for t in sys.argv[1:]
-        if t.split("/")[0].startswith("results") and "/" in t and not t.startswith(f"{RESULTS}/")
-    ]
-
-
-if workflow.is_main_process and (misplaced := targets_outside_results()):
-    configs = " + ".join(["config.yaml", *map(str, workflow.overwrite_configfiles)])
-    hint = "workflow/configs/smoke.yaml" if misplaced[0].startswith("results-smoke/") else None
-    sys.exit(
-        f"cpd: {misplaced[0]} is outside this config's results_dir {RESULTS!r} ({configs}). "
-        + (
-            f"Its scale's config is {hint}: put --configfile {hint} after the targets."
-            if hint
-            else f"Ask for {RESULTS}/..., or add the --configfile whose results_dir it is."
-        )
+# A target under another scale's results tree gets the config that makes it, not
+# Snakemake's "no rule to produce". The command line, since Snakemake parses this
+# file before it sets its targets.
+if workflow.is_main_process and (
+    problem := misplaced_target(
+        sys.argv[1:], RESULTS, ["config.yaml", *map(str, workflow.overwrite_configfiles)]
     )
+):
+    sys.exit(f"cpd: {problem}")
 
 
 def result(path):
