@@ -59,7 +59,7 @@ def test_slurm_profile_dry_run_places_jobs(workflow_copy: Path) -> None:
     result = snakemake(workflow_copy, "-n", "--profile", "workflow/profiles/slurm")
     assert result.returncode == 0, result.stdout
     assert job_counts(result.stdout)["train_expert"] == 5 * 20
-    assert "runtime=4320" in result.stdout  # 72 h per paper-scale expert
+    assert "runtime=1440" in result.stdout  # paper-scale experts run in 24 h slices
 
 
 def result_files(directory: Path) -> list[Path]:
