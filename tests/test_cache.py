@@ -277,8 +277,8 @@ def test_a_truncated_cached_model_is_a_miss(cached, tmp_path: Path) -> None:
     stored.write_bytes(stored.read_bytes()[:1000])
     directory = fresh(tmp_path)
     build(directory, EXPERT_SCORES, cache)
-    assert same_file(directory, reference, EXPERT_SCORES)
-    assert same_file(directory, reference, f"{SMOKE_RESULTS}/experts/cube/selected.json")
+    assert same_file(directory, reference, EXPERT_SCORES)  # model zips hold timestamps
+    assert "sha256 differs" in (directory / "logs/smoke/train_expert/cube/seed0.log").read_text()
 
 
 @pytest.mark.slow

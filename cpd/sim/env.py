@@ -23,7 +23,14 @@ import gymnasium as gym
 import numpy as np
 
 from cpd.sim.objects import OBJECT_NAMES, get_object
-from cpd.sim.reward import check_reward, paper_reward, somogym_reward, yaw_step
+from cpd.sim.reward import (
+    check_reward,
+    paper_reward,
+    somogym_reward,
+    up_axis,
+    upright_yaw_step,
+    yaw_step,
+)
 from cpd.sim.scene import N_FINGERS, OBJECT_SPAWN, ObjectPose, Scene
 
 ACTION_TIME = 0.01  # seconds one action is held
@@ -128,7 +135,8 @@ class InHandRotationEnv(gym.Env):
         self._settled_links: tuple[np.ndarray, np.ndarray] | None = None
         self._torque = np.zeros(2 * N_FINGERS)
         self._start = self._pose = ObjectPose(np.array(OBJECT_SPAWN), np.zeros(3))
-        self._yaw = 0.0
+        self._start_axis = np.array([0.0, 0.0, 1.0])
+        self._yaw = self._upright_yaw = 0.0
         self._steps = 0
 
     # -- physics --------------------------------------------------------------------
@@ -179,9 +187,10 @@ class InHandRotationEnv(gym.Env):
             start = ObjectPose(start.position + np.r_[noise[:2] * NOISE_POSITION_PER_UNIT, 0], rpy)
         self._start = start
         self._pose = self.scene.object_pose()
-        self._yaw = 0.0
+        self._start_axis = up_axis(self._pose)
+        self._yaw = self._upright_yaw = 0.0
         self._steps = 0
-        return self._observation(self._settled_links), {"score": 0.0}
+        return self._observation(self._settled_links), {"score": 0.0, "upright_score": 0.0}
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         if not self._settled:
@@ -190,6 +199,7 @@ class InHandRotationEnv(gym.Env):
         self._apply(action)
         previous, self._pose = self._pose, self.scene.object_pose()
         self._yaw += yaw_step(previous, self._pose)
+        self._upright_yaw += upright_yaw_step(self._start_axis, previous, self._pose)
         if self.reward_name == "paper":
             reward = paper_reward(previous, self._pose)
         else:
@@ -197,7 +207,7 @@ class InHandRotationEnv(gym.Env):
         self._steps += 1
         distance = float(np.linalg.norm(self._pose.position - self._start.position))
         terminated = distance >= LEAVE_DISTANCE
-        info = {"score": math.degrees(self._yaw)}
+        info = {"score": self.score_deg, "upright_score": self.upright_score_deg}
         return self._observation(), float(reward), terminated, False, info
 
     def close(self) -> None:
@@ -248,3 +258,8 @@ class InHandRotationEnv(gym.Env):
     def score_deg(self) -> float:
         """Yaw accumulated since reset, degrees (counter-clockwise positive)."""
         return math.degrees(self._yaw)
+
+    @property
+    def upright_score_deg(self) -> float:
+        """Yaw accumulated over steps the object stayed upright (``UPRIGHT_TILT_DEG``), degrees."""
+        return math.degrees(self._upright_yaw)
