@@ -232,12 +232,16 @@ def test_expert_scores(tmp_path: Path) -> None:
     write_expert_scores(tmp_path / "scores.csv", "cube", stats, reference, seed)
     lines = (tmp_path / "scores.csv").read_text().splitlines()
     assert lines[0] == (
-        "object,episode,reset_seed,return,score,length,return_reference,score_reference"
+        "object,episode,reset_seed,return,score,length,return_reference,score_reference,"
+        "upright_score,upright_score_reference"
     )
     assert len(lines) == 3
     assert read_expert_score(tmp_path / "scores.csv") == pytest.approx(stats.mean_score)
     assert read_expert_score(tmp_path / "scores.csv", "score_reference") == pytest.approx(
         reference.mean_score
+    )
+    assert read_expert_score(tmp_path / "scores.csv", "upright_score_reference") == pytest.approx(
+        float(reference.upright_scores.mean())
     )
 
 

@@ -16,7 +16,7 @@ STREAM = ["cube", "rect", "bunny", "cross", "teddy"]
 def test_paper_data_holds_every_table() -> None:
     paper = load_paper()
     counts = paper.groupby("table").size().to_dict()
-    assert counts == {"loss": 18, "baselines": 60, "cpd": 108, "experts": 10}
+    assert counts == {"loss": 18, "baselines": 60, "cpd": 108, "experts": 15}
     avg = paper[(paper.table == "cpd") & (paper.experience == "Avg")]
     row = avg[avg.memory_size == "100"].set_index("key")["paper"]
     assert row.to_dict() == {
@@ -83,4 +83,4 @@ def test_comparison_places_our_cells_beside_the_paper(tmp_path: Path) -> None:
     experts = comparison[comparison.table == "experts"].set_index(["key", "object"])
     assert experts.loc[("Expert", "cube")].ours == 190
     assert experts.loc[("Expert, reference physics", "cube")].ours == 95
-    assert experts.loc[("Expert, reference physics", "cube")].ratio == 95 / 192
+    assert experts.loc[("Expert, reference physics", "cube")].ratio == 95 / 242

@@ -8,7 +8,16 @@ import math
 import numpy as np
 import pytest
 
-from cpd.sim.reward import paper_reward, somogym_reward, wrap_angle, yaw_step
+from cpd.sim.bullet import pybullet
+from cpd.sim.reward import (
+    UPRIGHT_TILT_DEG,
+    paper_reward,
+    somogym_reward,
+    tilt_deg,
+    upright_yaw_step,
+    wrap_angle,
+    yaw_step,
+)
 from cpd.sim.scene import ObjectPose
 
 
@@ -58,3 +67,28 @@ def test_somogym_reward_penalises_deviation_from_start_including_z() -> None:
     current = pose(x=0.1, z=2.3, roll=0.1, yaw=0.21)
     expected = 1000 * 0.01 - 0.1 - (0.1 + 0.05)
     assert somogym_reward(start, previous, current) == pytest.approx(expected)
+
+
+def test_tilt_is_the_z_axis_angle_from_the_vertical_and_ignores_yaw() -> None:
+    assert tilt_deg(pose(yaw=2.5)) == pytest.approx(0.0, abs=1e-9)
+    assert tilt_deg(pose(roll=math.radians(40), yaw=1.0)) == pytest.approx(40.0)
+    assert tilt_deg(pose(pitch=math.pi)) == pytest.approx(180.0)
+    # The z component of PyBullet's rotation matrix, for a pose tilted both ways.
+    cosine = np.array(
+        pybullet.getMatrixFromQuaternion(pybullet.getQuaternionFromEuler([0.3, -0.5, 2.0]))
+    )[8]
+    assert tilt_deg(pose(roll=0.3, pitch=-0.5, yaw=2.0)) == pytest.approx(
+        math.degrees(math.acos(cosine))
+    )
+
+
+def test_upright_yaw_step_counts_only_steps_near_the_start_tilt() -> None:
+    held = upright_yaw_step(0.0, pose(yaw=0.0), pose(yaw=0.1))
+    assert held == pytest.approx(yaw_step(pose(yaw=0.0), pose(yaw=0.1)))
+    tipped = math.radians(UPRIGHT_TILT_DEG + 1)
+    assert upright_yaw_step(0.0, pose(roll=tipped), pose(roll=tipped, yaw=0.1)) == 0.0
+    # Tipping over during the step: its yaw is the tumble's.
+    assert upright_yaw_step(0.0, pose(), pose(pitch=tipped, yaw=0.1)) == 0.0
+    # An object that rests tilted (the teddy) is upright at its own tilt.
+    rest = tilt_deg(pose(roll=tipped))
+    assert upright_yaw_step(rest, pose(roll=tipped), pose(roll=tipped, yaw=0.1)) > 0.0

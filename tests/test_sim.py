@@ -273,6 +273,24 @@ def test_constant_grip_and_turn_rotates_the_cube() -> None:
     env.close()
 
 
+def test_upright_score_follows_the_score_until_the_object_tips_over() -> None:
+    env = make("cube", reset_mode="snapshot")
+    env.reset(seed=0)
+    info = {}
+    for _ in range(40):
+        _, _, _, _, info = env.step(GRIP_AND_TURN)
+    assert info["score"] > 10.0
+    assert info["upright_score"] == pytest.approx(info["score"])  # a cube held upright
+    scene = env.unwrapped.scene
+    pose = scene.object_pose()
+    scene.set_object_pose(pose.position, [math.pi / 2, 0.0, float(pose.rpy[2])])
+    before = info["upright_score"]
+    for _ in range(10):
+        _, _, _, _, info = env.step(GRIP_AND_TURN)
+    assert info["upright_score"] == pytest.approx(before)  # no yaw counts once tipped
+    env.close()
+
+
 def test_package_directory_stays_untouched(tmp_path) -> None:
     package = pathlib.Path(cpd.sim.__file__).parent
     before = sorted(path.name for path in package.iterdir())

@@ -32,9 +32,13 @@ EXPERT_SCORE_COLUMNS = (
     "length",
     "return_reference",
     "score_reference",
+    "upright_score",
+    "upright_score_reference",
 )
-"""Columns of an expert's ``scores.csv``: one row per evaluation episode, score in degrees;
-``*_reference``: the same episode at the reference physics (:meth:`PhysicsConfig.reference`)."""
+"""Columns of an expert's ``scores.csv``: one row per evaluation episode, scores in degrees;
+``*_reference``: the same episode at the reference physics (:meth:`PhysicsConfig.reference`);
+``upright_*``: the yaw earned while the object stayed upright (``cpd.sim.reward``), which a
+tumble cannot earn. Selection and the paper's tables use ``score``."""
 
 
 def evaluate_expert(
@@ -77,6 +81,8 @@ def write_expert_scores(
             "length": int(stats.lengths[k]),
             "return_reference": format_score(reference.returns[k]),
             "score_reference": format_score(reference.scores[k]),
+            "upright_score": format_score(stats.upright_scores[k]),
+            "upright_score_reference": format_score(reference.upright_scores[k]),
         }
         for k in range(n_episodes)
     ]
@@ -84,7 +90,7 @@ def write_expert_scores(
 
 
 def read_expert_score(path: str | os.PathLike[str], column: str = "score") -> float:
-    """Mean of ``column`` (``score`` or ``score_reference``, degrees) in a ``scores.csv``."""
+    """Mean of ``column`` (one of ``EXPERT_SCORE_COLUMNS``' scores, degrees) in a ``scores.csv``."""
     with open(path, newline="") as handle:
         scores = [float(row[column]) for row in csv.DictReader(handle)]
     if not scores:

@@ -1,10 +1,11 @@
-"""The experts at a glance: scores at both physics beside the paper's, and their cost.
+"""The experts at a glance: scores at both physics beside the paper's level, and their cost.
 
 One row per object: the selected seed, its evaluation score at the config's
 physics and at the reference physics (the paper's experts are at the latter),
-the paper's score, and the training wall time of every candidate seed, so a
-user can tell weak teachers from a continual-learning effect and see what the
-experts cost.
+the upright score at the reference physics (yaw a tumble cannot earn), the
+paper's level (its single-expert student, ``cpd.results.paper.paper_expert_level``)
+and the training wall time of every candidate seed, so a user can tell weak
+teachers from a continual-learning effect and see what the experts cost.
 """
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ from __future__ import annotations
 import csv
 import json
 import os
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -31,6 +32,7 @@ class ExpertRow:
     score_std: float
     score_reference: float
     score_reference_std: float
+    upright_reference: float
     paper: float
     reference_over_paper: float
     wall_min: float  # the selected seed's training, minutes (its last attempt)
@@ -52,6 +54,7 @@ def expert_row(
         raise ValueError(f"{scores}: no evaluation episode")
     train = np.array([float(r["score"]) for r in rows])
     reference = np.array([float(r["score_reference"]) for r in rows])
+    upright = np.array([float(r["upright_score_reference"]) for r in rows])
     results = [json.loads(Path(path).read_text())["result"] for path in metas]
     by_seed = {int(r["seed"]): r for r in results}
     if chosen not in by_seed:
@@ -64,6 +67,7 @@ def expert_row(
         score_std=float(train.std()),
         score_reference=float(reference.mean()),
         score_reference_std=float(reference.std()),
+        upright_reference=float(upright.mean()),
         paper=paper,
         reference_over_paper=float(reference.mean() / paper) if paper else float("nan"),
         wall_min=float(by_seed[chosen]["wall_s"]) / 60,
@@ -74,9 +78,3 @@ def expert_row(
 def experts_table(rows: Sequence[ExpertRow]) -> pd.DataFrame:
     """The rows as a table, in the order given (the stream's)."""
     return pd.DataFrame([asdict(row) for row in rows])
-
-
-def paper_expert_scores(paper: pd.DataFrame) -> Mapping[str, float]:
-    """The paper's expert score by object, from :func:`cpd.results.paper.load_paper`'s frame."""
-    experts = paper[(paper["table"] == "experts") & (paper["key"] == "Expert")]
-    return dict(zip(experts["object"], experts["paper"], strict=True))

@@ -1,8 +1,10 @@
 """The paper as data, and every cell we produce placed beside the paper's.
 
-``cpd/results/data/paper_results.csv`` holds the paper's Tables I-III and the experts'
-scores, one cell per row keyed by (table, key, memory_size, experience,
-object), in the stream's names. :func:`our_cells` reads the same cells from
+``cpd/results/data/paper_results.csv`` holds the paper's Tables I-III, one cell
+per row keyed by (table, key, memory_size, experience, object), in the stream's
+names. The paper gives no expert score in its text; an expert's paper level is
+the student distilled from it alone (Table II, Naive, the diagonal), since a
+student is seldom better than its teacher. :func:`our_cells` reads the same cells from
 the workflow's long tables (mean over runs and 95% bootstrap interval), and
 :func:`compare` joins the two with the ratio ours / paper.
 """
@@ -21,11 +23,44 @@ KEYS = ["table", "key", "memory_size", "experience", "object"]
 COMPARISON_COLUMNS = [*KEYS, "paper", "ours", "ci_low", "ci_high", "n_runs", "ratio"]
 
 
+#: The experts' rows of the comparison: each is set beside :func:`paper_expert_level`.
+EXPERT_KEYS = ("Expert", "Expert, reference physics", "Expert upright, reference physics")
+
+
 def load_paper(path: str | os.PathLike[str] = PAPER_DATA) -> pd.DataFrame:
-    """The paper's cells; ``memory_size`` as text ("" where a table has none)."""
+    """The paper's cells, and the experts' rows at :func:`paper_expert_level`.
+
+    ``memory_size`` is text ("" where a table has none).
+    """
     paper = pd.read_csv(path, comment="#", dtype=str, keep_default_na=False)
     paper["value"] = paper["value"].astype(float)
-    return paper.rename(columns={"value": "paper"})
+    paper = paper.rename(columns={"value": "paper"})
+    level = paper_expert_level(paper)
+    experts = pd.DataFrame(
+        [
+            {
+                "table": "experts",
+                "key": key,
+                "memory_size": "",
+                "experience": "",
+                "object": name,
+                "paper": value,
+            }
+            for key in EXPERT_KEYS
+            for name, value in level.items()
+        ]
+    )
+    return pd.concat([paper, experts], ignore_index=True)
+
+
+def paper_expert_level(paper: pd.DataFrame) -> dict[str, float]:
+    """Table II's Naive diagonal by object: the paper's student distilled from that expert alone.
+
+    The level the paper's experts reached at least; ours are compared with it.
+    """
+    naive = paper[(paper["table"] == "baselines") & (paper["key"] == "Naive")]
+    diagonal = naive[naive["experience"] == naive["object"]]
+    return dict(zip(diagonal["object"], diagonal["paper"], strict=True))
 
 
 def _long(path: str | os.PathLike[str], table: str, **columns: str) -> pd.DataFrame:
@@ -46,8 +81,7 @@ def our_cells(
 ) -> pd.DataFrame:
     """Every cell the workflow produced, keyed like :func:`load_paper`.
 
-    ``expert_scores`` maps a key of the experts table (``Expert`` at the
-    config's physics, ``Expert, reference physics``) to the scores by object.
+    ``expert_scores`` maps a key of :data:`EXPERT_KEYS` to the scores by object.
     """
     parts = [
         _long(loss_long, "loss", loss="key"),
@@ -90,7 +124,7 @@ def comparison_markdown(comparison: pd.DataFrame, title_note: str = "", cpd_note
     (e.g. where the memory sizes are not the paper's shares of a demonstration).
     """
     titles = {
-        "experts": "Experts (degrees)",
+        "experts": "Experts (degrees; paper: Table II's Naive diagonal)",
         "loss": "Table I: losses",
         "baselines": "Table II: Naive and Cumulative",
         "cpd": "Table III: replay strategies",

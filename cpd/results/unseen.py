@@ -20,7 +20,7 @@ from cpd.config import PhysicsConfig
 from cpd.sim.evaluate import evaluate_policy
 from cpd.store.inputs import load_model
 
-COLUMNS = ["policy", "object", "mean", "std", "n_models"]
+COLUMNS = ["policy", "object", "mean", "std", "upright_mean", "n_models"]
 logger = logging.getLogger(__name__)
 
 
@@ -33,6 +33,9 @@ def score_unseen(
 ) -> pd.DataFrame:
     """Mean and std over a policy's models (e.g. runs) of its mean score (degrees) per object.
 
+    ``upright_mean``: the same mean of the upright score (yaw while the object
+    stays upright, ``cpd.sim.reward``), which a tumble cannot earn.
+
     ``policies`` maps a label (``expert-cube``, ``ReplayBR-M100``) to its model
     files; each is scored on every unseen object on ``episodes`` episodes.
     """
@@ -41,9 +44,8 @@ def score_unseen(
     for done, (label, paths) in enumerate(policies.items(), start=1):
         models = [load_model(path, producer="distill or select_expert") for path in paths]
         for name in objects:
-            means = [
-                evaluate_policy(model, name, physics, episodes, seed).mean_score for model in models
-            ]
+            stats = [evaluate_policy(model, name, physics, episodes, seed) for model in models]
+            means = [s.mean_score for s in stats]
             std = float(np.std(means, ddof=1)) if len(means) > 1 else float("nan")
             records.append(
                 {
@@ -51,6 +53,7 @@ def score_unseen(
                     "object": name,
                     "mean": float(np.mean(means)),
                     "std": std,
+                    "upright_mean": float(np.mean([s.upright_scores.mean() for s in stats])),
                     "n_models": len(means),
                 }
             )

@@ -27,7 +27,7 @@ from cpd.sim.reward import (
     check_reward,
     paper_reward,
     somogym_reward,
-    up_axis,
+    tilt_deg,
     upright_yaw_step,
     yaw_step,
 )
@@ -135,7 +135,7 @@ class InHandRotationEnv(gym.Env):
         self._settled_links: tuple[np.ndarray, np.ndarray] | None = None
         self._torque = np.zeros(2 * N_FINGERS)
         self._start = self._pose = ObjectPose(np.array(OBJECT_SPAWN), np.zeros(3))
-        self._start_axis = np.array([0.0, 0.0, 1.0])
+        self._start_tilt = 0.0
         self._yaw = self._upright_yaw = 0.0
         self._steps = 0
 
@@ -187,7 +187,7 @@ class InHandRotationEnv(gym.Env):
             start = ObjectPose(start.position + np.r_[noise[:2] * NOISE_POSITION_PER_UNIT, 0], rpy)
         self._start = start
         self._pose = self.scene.object_pose()
-        self._start_axis = up_axis(self._pose)
+        self._start_tilt = tilt_deg(self._pose)
         self._yaw = self._upright_yaw = 0.0
         self._steps = 0
         return self._observation(self._settled_links), {"score": 0.0, "upright_score": 0.0}
@@ -199,7 +199,7 @@ class InHandRotationEnv(gym.Env):
         self._apply(action)
         previous, self._pose = self._pose, self.scene.object_pose()
         self._yaw += yaw_step(previous, self._pose)
-        self._upright_yaw += upright_yaw_step(self._start_axis, previous, self._pose)
+        self._upright_yaw += upright_yaw_step(self._start_tilt, previous, self._pose)
         if self.reward_name == "paper":
             reward = paper_reward(previous, self._pose)
         else:
@@ -261,5 +261,5 @@ class InHandRotationEnv(gym.Env):
 
     @property
     def upright_score_deg(self) -> float:
-        """Yaw accumulated over steps the object stayed upright (``UPRIGHT_TILT_DEG``), degrees."""
+        """Yaw accumulated over steps the object stayed upright (``reward.upright_yaw_step``)."""
         return math.degrees(self._upright_yaw)

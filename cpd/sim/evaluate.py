@@ -53,6 +53,7 @@ class EpisodeStats:
     returns: np.ndarray  # (n_episodes,) float64
     scores: np.ndarray  # (n_episodes,) float64, accumulated yaw in degrees
     lengths: np.ndarray  # (n_episodes,) int64, steps
+    upright_scores: np.ndarray  # (n_episodes,) float64, yaw while upright (reward.UPRIGHT_TILT_DEG)
 
     @property
     def mean_return(self) -> float:
@@ -70,6 +71,7 @@ class EpisodeStats:
             "score": self.mean_score,
             "score_std": float(np.std(self.scores)),
             "length": float(np.mean(self.lengths)),
+            "upright_score": float(np.mean(self.upright_scores)),
         }
 
 
@@ -78,9 +80,10 @@ def run_episodes(
 ) -> EpisodeStats:
     """Roll ``policy`` out for ``n_episodes`` full episodes on ``env``.
 
-    The score of an episode is ``info["score"]`` after its last step.
+    The score of an episode is ``info["score"]`` after its last step, its
+    upright score ``info["upright_score"]``.
     """
-    returns, scores, lengths = [], [], []
+    returns, scores, lengths, upright = [], [], [], []
     for episode_seed in episode_seeds(seed, n_episodes):
         obs, _ = env.reset(seed=episode_seed)
         total, steps, done, info = 0.0, 0, False, {}
@@ -92,11 +95,13 @@ def run_episodes(
             done = terminated or truncated
         returns.append(total)
         scores.append(float(info["score"]))
+        upright.append(float(info["upright_score"]))
         lengths.append(steps)
     return EpisodeStats(
         returns=np.asarray(returns, np.float64),
         scores=np.asarray(scores, np.float64),
         lengths=np.asarray(lengths, np.int64),
+        upright_scores=np.asarray(upright, np.float64),
     )
 
 

@@ -14,7 +14,7 @@ from cpd.sim.scene import ObjectPose
 
 REWARDS = ("paper", "somogym")
 YAW_STEP_WEIGHT = 1000.0
-#: An object whose own z axis is tilted further than this from its start is
+#: An object whose tilt changed by more than this since the episode's start is
 #: tumbling, not held: its yaw does not count toward the upright score.
 UPRIGHT_TILT_DEG = 30.0
 
@@ -30,31 +30,25 @@ def yaw_step(previous: ObjectPose, current: ObjectPose) -> float:
     return wrap_angle(float(current.rpy[2] - previous.rpy[2]))
 
 
-def up_axis(pose: ObjectPose) -> np.ndarray:
-    """The object's own z axis in world coordinates (PyBullet's R = Rz(yaw) Ry(pitch) Rx(roll))."""
-    roll, pitch, yaw = (float(angle) for angle in pose.rpy)
-    return np.array(
-        [
-            math.cos(yaw) * math.sin(pitch) * math.cos(roll) + math.sin(yaw) * math.sin(roll),
-            math.sin(yaw) * math.sin(pitch) * math.cos(roll) - math.cos(yaw) * math.sin(roll),
-            math.cos(pitch) * math.cos(roll),
-        ]
-    )
+def tilt_deg(pose: ObjectPose) -> float:
+    """Angle between the object's own z axis and the world's, degrees; yaw does not tilt.
+
+    With PyBullet's R = Rz(yaw) Ry(pitch) Rx(roll) the z axis' world z component is
+    cos(roll) cos(pitch).
+    """
+    cosine = math.cos(float(pose.rpy[0])) * math.cos(float(pose.rpy[1]))
+    return math.degrees(math.acos(max(-1.0, min(1.0, cosine))))
 
 
-def tilt_deg(start_axis: np.ndarray, pose: ObjectPose) -> float:
-    """Angle between the object's z axis now and at the episode's start, degrees."""
-    cosine = float(np.clip(up_axis(pose) @ start_axis, -1.0, 1.0))
-    return math.degrees(math.acos(cosine))
-
-
-def upright_yaw_step(start_axis: np.ndarray, previous: ObjectPose, current: ObjectPose) -> float:
+def upright_yaw_step(start_tilt: float, previous: ObjectPose, current: ObjectPose) -> float:
     """The yaw step if the object is upright at both of its ends, else 0: yaw a tumble cannot earn.
 
-    Upright means tilted less than ``UPRIGHT_TILT_DEG`` from how it started.
+    Upright: its tilt within ``UPRIGHT_TILT_DEG`` of its tilt at the start
+    (``start_tilt``, degrees). Measured against the start, not the vertical,
+    because the bunny and the teddy rest tilted (the teddy by about 26 degrees).
     """
-    tilted = max(tilt_deg(start_axis, previous), tilt_deg(start_axis, current))
-    return yaw_step(previous, current) if tilted < UPRIGHT_TILT_DEG else 0.0
+    change = max(abs(tilt_deg(pose) - start_tilt) for pose in (previous, current))
+    return yaw_step(previous, current) if change < UPRIGHT_TILT_DEG else 0.0
 
 
 def paper_reward(previous: ObjectPose, current: ObjectPose) -> float:

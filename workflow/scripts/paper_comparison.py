@@ -31,6 +31,9 @@ ours = our_cells(
         "Expert, reference physics": read_expert_scores(
             stream, snakemake.input.experts, "score_reference"
         ),
+        "Expert upright, reference physics": read_expert_scores(
+            stream, snakemake.input.experts, "upright_score_reference"
+        ),
     },
 )
 comparison = compare(load_paper(), ours)

@@ -1,16 +1,16 @@
 """The selected experts at both physics beside the paper's, with their training time;
 see cpd.results.experts_table."""
 
-from cpd.results.experts_table import expert_row, experts_table, paper_expert_scores
+from cpd.results.experts_table import expert_row, experts_table
 from cpd.results.html import write_html
-from cpd.results.paper import load_paper
+from cpd.results.paper import load_paper, paper_expert_level
 from cpd.results.tables import write_csv, write_markdown
 from cpd.store.provenance import log_to, write_table_provenance
 
 log_to(snakemake.log[0])
 stream = snakemake.params.stream
 seeds = len(snakemake.params.seeds)
-paper = paper_expert_scores(load_paper())
+paper = paper_expert_level(load_paper())
 rows = [
     expert_row(
         name,
@@ -32,4 +32,6 @@ write_table_provenance(
     snakemake.params.code,
     [path for path in snakemake.input if path],
 )
-write_html(output.markdown, output.html, "Experts: both physics, the paper, training time")
+write_html(
+    output.markdown, output.html, "Experts: both physics, upright, the paper's level, training time"
+)
