@@ -1,5 +1,5 @@
-"""The ``cpd`` command: verify a results tree, trace a result's lineage, roll out a policy,
-prune the output cache.
+"""The ``cpd`` command: verify a results tree, trace a result's lineage, compare two trees,
+roll out a policy, manage the output cache.
 
 Each subcommand is a thin layer over a library function (``cpd.store.lineage``,
 ``cpd.sim.evaluate``, ``cpd.recordings.record``); exit status 0 means clean, 1 a mismatch or
@@ -81,6 +81,18 @@ def _rollout(args: argparse.Namespace) -> int:
     return 0
 
 
+def _diff(args: argparse.Namespace) -> int:
+    from cpd.results.diff import diff_results
+
+    try:
+        result = diff_results(args.a, args.b)
+    except (OSError, ValueError) as error:
+        print(f"cpd diff: {error}", file=sys.stderr)
+        return 2
+    print(result.report(args.a, args.b))
+    return 0 if result.empty else 1
+
+
 def _cache_prune(args: argparse.Namespace) -> int:
     from cpd.store.cache import CACHE_ENV, OutputCache
 
@@ -110,7 +122,8 @@ def _cache_verify(args: argparse.Namespace) -> int:
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="cpd",
-        description="Verify a results tree, trace a result's lineage, roll out a policy.",
+        description="Verify a results tree, trace a result's lineage, compare two trees, "
+        "roll out a policy, manage the output cache.",
     )
     commands = parser.add_subparsers(dest="command", required=True)
 
@@ -155,6 +168,19 @@ def build_parser() -> argparse.ArgumentParser:
     roll.add_argument("--solver-iterations", type=int, help="override the recorded iterations")
     roll.add_argument("--init-noise", type=float, help="override the recorded start noise")
     roll.set_defaults(run=_rollout)
+
+    compare = commands.add_parser(
+        "diff",
+        help="what differs between two results trees",
+        description="Compare two results directories: settings and stage code hashes as "
+        "their artifacts' provenance records them, package versions, and every cell of "
+        "their tables/*.csv (both values and b - a), with a paired 95%% interval where both "
+        "trees hold the same continual runs and evaluation episodes. Exit 0 when nothing "
+        "differs, 1 when something does, 2 on error.",
+    )
+    compare.add_argument("a", help="a results directory, e.g. results")
+    compare.add_argument("b", help="another results directory")
+    compare.set_defaults(run=_diff)
 
     cache = commands.add_parser(
         "cache",
