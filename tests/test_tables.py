@@ -179,6 +179,9 @@ def test_markdown(tmp_path: Path, scores: dict[str, list[np.ndarray]]) -> None:
     assert lines[0] == "| experience | Naive | ReplayRP | Cumulative |"
     assert lines[1] == "| --- | ---: | ---: | ---: |"
     assert lines[-1] == "| Avg | 56.67 | 136.67 | 132.22 |"
+    tables.write_markdown(tables.cpd_table(scores, STREAM), path, title="Table III (scale: smoke)")
+    titled = path.read_text().splitlines()
+    assert titled[:2] == ["# Table III (scale: smoke)", ""] and titled[2:] == lines
 
 
 def _assert_png(path: Path) -> bytes:

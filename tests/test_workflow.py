@@ -106,6 +106,8 @@ def test_smoke_builds_every_result_with_provenance(smoke_tree: Path) -> None:
     assert "| Expert, reference physics |" in comparison
     assert "## Table III" in comparison
     assert "Naive forgets catastrophically" in (results / "findings.md").read_text()
+    for page in (results / "tables").glob("*.md"):  # every table page names its scale
+        assert "(scale: smoke" in page.read_text().splitlines()[0], page.name
 
     manifest = json.loads((results / "manifest.json").read_text())["files"]
     made = [

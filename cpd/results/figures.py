@@ -15,8 +15,8 @@ import pandas as pd
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from cpd.store.provenance import atomic_path
 from cpd.results.tables import STRATEGIES, summarize_runs
+from cpd.store.provenance import atomic_path
 
 DPI = 100
 CURVE_COLUMNS = ("steps", "return", "score")

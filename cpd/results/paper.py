@@ -117,40 +117,62 @@ def compare(paper: pd.DataFrame, ours: pd.DataFrame) -> pd.DataFrame:
     return joined[COMPARISON_COLUMNS].reset_index(drop=True)
 
 
+#: How each paper table is laid out: (title, row keys, column key), as in the paper.
+LAYOUTS = {
+    "experts": ("Experts (degrees; paper: Table II's Naive diagonal)", ["key"], "object"),
+    "loss": ("Table I: losses (Joint training)", ["key"], "object"),
+    "baselines": ("Table II: Naive and Cumulative", ["key", "experience"], "object"),
+    "cpd": ("Table III: replay strategies", ["experience"], "key"),
+}
+
+
+def _cell_text(cell: pd.Series) -> str:
+    interval = (
+        f" [{round(cell.ci_low)}, {round(cell.ci_high)}]"
+        if np.isfinite(cell.ci_low) and cell.ci_low != cell.ci_high
+        else ""
+    )
+    return f"{round(cell.ours)}{interval} / {round(cell.paper)}"
+
+
+def _grid(cells: pd.DataFrame, rows: list[str], column: str) -> list[str]:
+    """A Markdown table in the paper's shape, each cell "ours [95% CI] / paper"."""
+    columns = list(dict.fromkeys(cells[column]))
+    row_keys = list(dict.fromkeys(map(tuple, cells[rows].to_numpy())))
+    text = {(tuple(c[r] for r in rows), c[column]): _cell_text(c) for _, c in cells.iterrows()}
+    lines = [
+        "| " + " | ".join([*rows, *columns]) + " |",
+        "|" + "---|" * len(rows) + "---:|" * len(columns),
+    ]
+    for key in row_keys:
+        values = [text.get((key, name), "") for name in columns]
+        lines.append("| " + " | ".join([*map(str, key), *values]) + " |")
+    ratio = cells["ratio"].replace([np.inf, -np.inf], np.nan).dropna()
+    if not ratio.empty:
+        lines += ["", f"Median ours / paper over these cells: {ratio.median():.2f}."]
+    return lines
+
+
 def comparison_markdown(comparison: pd.DataFrame, title_note: str = "", cpd_note: str = "") -> str:
-    """One Markdown table per paper table, cells as "ours [ci] / paper (ratio)".
+    """The paper's tables in their own shapes, every cell "ours [95% CI] / paper" (degrees).
 
     ``title_note`` follows the title (e.g. the scale); ``cpd_note`` heads Table III
     (e.g. where the memory sizes are not the paper's shares of a demonstration).
+    The ratio of every cell is in the comparison's CSV.
     """
-    titles = {
-        "experts": "Experts (degrees; paper: Table II's Naive diagonal)",
-        "loss": "Table I: losses",
-        "baselines": "Table II: Naive and Cumulative",
-        "cpd": "Table III: replay strategies",
-    }
     sections = []
-    for table, title in titles.items():
+    for table, (title, rows, column) in LAYOUTS.items():
         cells = comparison[comparison["table"] == table]
         if cells.empty:
             continue
-        lines = [f"## {title}", ""]
-        if table == "cpd" and cpd_note:
-            lines += [cpd_note, ""]
-        lines.append("| key | M | experience | object | ours [95% CI] | paper | ratio |")
-        lines.append("|---|---|---|---|---|---|---|")
-        for cell in cells.itertuples():
-            interval = (
-                f" [{round(cell.ci_low)}, {round(cell.ci_high)}]"
-                if np.isfinite(cell.ci_low) and cell.ci_low != cell.ci_high
-                else ""
-            )
-            ratio = f"{cell.ratio:.2f}".replace("-0.00", "0.00")
-            ratio = ratio if np.isfinite(cell.ratio) else "n/a"
-            lines.append(
-                f"| {cell.key} | {cell.memory_size} | {cell.experience} | {cell.object} "
-                f"| {round(cell.ours)}{interval} | {round(cell.paper)} | {ratio} |"
-            )
-        sections.append("\n".join(lines))
+        if table != "cpd":
+            sections.append("\n".join([f"## {title}", "", *_grid(cells, rows, column)]))
+            continue
+        for memory, part in cells.groupby("memory_size", sort=False):
+            lines = [f"## {title}, M = {memory}", ""]
+            if cpd_note:
+                lines += [cpd_note, ""]
+            sections.append("\n".join([*lines, *_grid(part, rows, column)]))
     title = f"# Our results beside the paper's{title_note}"
-    return title + "\n\n" + "\n\n".join(sections) + "\n"
+    header = "Each cell: ours [95% interval over runs and episodes] / the paper's, in degrees."
+    return title + "\n\n" + header + "\n\n" + "\n\n".join(sections) + "\n"

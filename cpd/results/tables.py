@@ -277,11 +277,15 @@ def write_csv(table: pd.DataFrame, path: str | os.PathLike[str], decimals: int =
 
 
 def write_markdown(
-    table: pd.DataFrame, path: str | os.PathLike[str], decimals: int = DECIMALS
+    table: pd.DataFrame,
+    path: str | os.PathLike[str],
+    decimals: int = DECIMALS,
+    title: str | None = None,
 ) -> None:
-    """Write ``to_markdown(table)`` to ``path``, atomically."""
+    """Write ``to_markdown(table)`` to ``path``, atomically, under ``# title`` if given."""
+    heading = f"# {title}\n\n" if title else ""
     with atomic_path(path) as tmp_path:
-        tmp_path.write_text(to_markdown(table, decimals), encoding="utf-8")
+        tmp_path.write_text(heading + to_markdown(table, decimals), encoding="utf-8")
 
 
 def _matrix(scores: np.ndarray) -> np.ndarray:

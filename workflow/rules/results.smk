@@ -30,6 +30,7 @@ rule table_cpd:
         ),
         metrics_markdown=CPD_TABLE["metrics_markdown"],
     params:
+        scale=SCALE,
         strategies=list(CONFIG.strategies),
         stream=list(CONFIG.objects),
         loss=CONFIG.distill.loss,
@@ -64,6 +65,7 @@ rule table_loss:
         long=LOSS_TABLE["long"],
         provenance=LOSS_TABLE["provenance"],
     params:
+        scale=SCALE,
         losses=list(CONFIG.losses),
         stream=list(CONFIG.objects),
         code=code_of("table_loss"),
@@ -97,6 +99,7 @@ rule table_baselines:
         long=BASELINES_TABLE["long"],
         provenance=BASELINES_TABLE["provenance"],
     params:
+        scale=SCALE,
         strategies=BASELINE_STRATEGIES,
         stream=list(CONFIG.objects),
         loss=CONFIG.distill.loss,
@@ -130,6 +133,7 @@ rule table_experts:
         markdown=EXPERTS_TABLE["markdown"],
         provenance=EXPERTS_TABLE["provenance"],
     params:
+        scale=SCALE,
         stream=list(CONFIG.objects),
         seeds=list(CONFIG.expert_seeds),
         code=code_of("table_experts"),
@@ -203,6 +207,7 @@ rule score_unseen:
             labels={"table": "unseen"},
         ),
     params:
+        scale=SCALE,
         policies=list(unseen_policy_models()),
         objects=list(CONFIG.unseen_objects),
         eval=SECTION["eval"],

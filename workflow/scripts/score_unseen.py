@@ -29,8 +29,9 @@ def compute() -> None:
         expert_evaluation_seed(eval_config.seed),
     )
     write_csv(table, snakemake.output.table)
-    write_markdown(table, snakemake.output.markdown)
-    write_html(snakemake.output.markdown, snakemake.output.html, "Unseen objects")
+    title = f"Unseen objects (scale: {snakemake.params.scale})"
+    write_markdown(table, snakemake.output.markdown, title=title)
+    write_html(snakemake.output.markdown, snakemake.output.html, title)
 
 
 run_cached(snakemake, compute)

@@ -12,15 +12,20 @@ stream = snakemake.params.stream
 scores = read_score_runs({s: snakemake.input[s] for s in snakemake.params.strategies}, stream)
 experts = read_expert_scores(stream, snakemake.input.experts)
 output = snakemake.output
+title = f"Table II: Naive and Cumulative (scale: {snakemake.params.scale})"
 table = baselines_table(scores, experts, stream)
 write_csv(table, output.table)
-write_markdown(table, output.markdown)
+write_markdown(table, output.markdown, title=title)
 write_csv(baselines_table_long(scores, stream), output.long)
 write_table_provenance(
     output.provenance,
     "table_baselines",
-    {"strategies": snakemake.params.strategies, "stream": snakemake.params.stream},
+    {
+        "strategies": snakemake.params.strategies,
+        "stream": snakemake.params.stream,
+        "scale": snakemake.params.scale,
+    },
     snakemake.params.code,
     [path for path in snakemake.input if path],
 )
-write_html(output.markdown, output.html, "Table II: Naive and Cumulative")
+write_html(output.markdown, output.html, title)

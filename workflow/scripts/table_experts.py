@@ -23,15 +23,17 @@ rows = [
 ]
 table = experts_table(rows)
 output = snakemake.output
+title = (
+    "Experts: both physics, upright, the paper's level, training time"
+    f" (scale: {snakemake.params.scale})"
+)
 write_csv(table, output.table)
-write_markdown(table, output.markdown)
+write_markdown(table, output.markdown, title=title)
 write_table_provenance(
     output.provenance,
     "table_experts",
-    {"stream": stream, "seeds": snakemake.params.seeds},
+    {"stream": stream, "seeds": snakemake.params.seeds, "scale": snakemake.params.scale},
     snakemake.params.code,
     [path for path in snakemake.input if path],
 )
-write_html(
-    output.markdown, output.html, "Experts: both physics, upright, the paper's level, training time"
-)
+write_html(output.markdown, output.html, title)

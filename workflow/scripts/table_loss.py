@@ -15,15 +15,20 @@ runs = read_score_runs(
 joint_scores = {loss: [matrix[0] for matrix in matrices] for loss, matrices in runs.items()}
 experts = read_expert_scores(stream, snakemake.input.experts)
 output = snakemake.output
+title = f"Table I: losses (scale: {snakemake.params.scale})"
 table = loss_table(joint_scores, experts, stream)
 write_csv(table, output.table)
-write_markdown(table, output.markdown)
+write_markdown(table, output.markdown, title=title)
 write_csv(loss_table_long(joint_scores, stream), output.long)
 write_table_provenance(
     output.provenance,
     "table_loss",
-    {"losses": snakemake.params.losses, "stream": snakemake.params.stream},
+    {
+        "losses": snakemake.params.losses,
+        "stream": snakemake.params.stream,
+        "scale": snakemake.params.scale,
+    },
     snakemake.params.code,
     [path for path in snakemake.input if path],
 )
-write_html(output.markdown, output.html, "Table I: losses")
+write_html(output.markdown, output.html, title)
