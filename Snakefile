@@ -2,23 +2,32 @@
 # The table of contents: configuration, one file of rules per stage, the target.
 # See README.md for how to run each scale and workflow/schemas for every setting.
 
+import sys
+
 from snakemake.logging import logger
 from snakemake.utils import min_version
 
 from cpd.cluster import announce_run, check_partition_limits
-from cpd.config import check_config_files, validate_config
+from cpd.config import ConfigError, check_config_files, validate_config
 
 min_version("9.0")
 
 # Strict YAML (duplicate keys, syntax errors with file and line) and a strict
-# schema (integers are integers) before Snakemake plans or deletes anything.
-check_config_files(["config.yaml", *workflow.overwrite_configfiles])
+# schema (integers are integers) before Snakemake plans or deletes anything;
+# a bad config ends the run with its message alone, no traceback.
+try:
+    check_config_files(["config.yaml", *workflow.overwrite_configfiles])
+except ConfigError as error:
+    sys.exit(f"cpd: {error}")
 
 
 configfile: "config.yaml"
 
 
-config.update(validate_config(config))
+try:
+    config.update(validate_config(config))
+except ConfigError as error:
+    sys.exit(f"cpd: {error}")
 # First: the config files merged, the scale and results_dir (and a warning when
 # they are not the profile's: a --configfile replaces the profile's configfile).
 announce_run(workflow, config)

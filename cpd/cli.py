@@ -81,6 +81,22 @@ def _rollout(args: argparse.Namespace) -> int:
     return 0
 
 
+def _check_config(args: argparse.Namespace) -> int:
+    from cpd.config import ConfigError, check_config, scale_name
+
+    paths = ["config.yaml", *args.configfiles]
+    try:
+        config = check_config(paths)
+    except ConfigError as error:
+        print(f"cpd check-config: {error}", file=sys.stderr)
+        return 1
+    print(
+        f"{' + '.join(paths)}: valid; scale {scale_name(paths)}, "
+        f"results_dir {config['results_dir']}"
+    )
+    return 0
+
+
 def _diff(args: argparse.Namespace) -> int:
     from cpd.results.diff import diff_results
 
@@ -168,6 +184,20 @@ def build_parser() -> argparse.ArgumentParser:
     roll.add_argument("--solver-iterations", type=int, help="override the recorded iterations")
     roll.add_argument("--init-noise", type=float, help="override the recorded start noise")
     roll.set_defaults(run=_rollout)
+
+    config_check = commands.add_parser(
+        "check-config",
+        help="check config files as the workflow would read them",
+        description="Parse config.yaml and each overlay strictly (an error names file, line "
+        "and column), merge them as snakemake --configfile does, and validate the result "
+        "against the schema. Snakemake reads --configfile overlays before any workflow code "
+        "runs, so for a broken overlay it only says 'Config file is not valid JSON or YAML': "
+        "this names the file and line.",
+    )
+    config_check.add_argument(
+        "configfiles", nargs="*", help="overlays, as given to --configfile (after config.yaml)"
+    )
+    config_check.set_defaults(run=_check_config)
 
     compare = commands.add_parser(
         "diff",

@@ -11,6 +11,7 @@ defaults live in the schema only, so build them from a validated config.
 from __future__ import annotations
 
 import copy
+import difflib
 from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, fields, replace
 from pathlib import Path
@@ -71,7 +72,17 @@ def _with_defaults(validator_class: type) -> type:
 
 def _describe(error: jsonschema.ValidationError) -> str:
     where = ".".join(str(part) for part in error.absolute_path) or "<top level>"
-    return f"{where}: {error.message}"
+    message = error.message
+    if error.validator == "additionalProperties" and isinstance(error.instance, dict):
+        known = list(error.schema.get("properties", {}))
+        hints = [
+            f"{key!r}: did you mean {close[0]!r}?"
+            for key in error.instance
+            if key not in known and (close := difflib.get_close_matches(str(key), known, 1))
+        ]
+        valid = f" (valid keys: {', '.join(known)})" if known else ""
+        message = "; ".join([message + valid, *hints])
+    return f"{where}: {message}"
 
 
 def validate_config(data: Mapping[str, Any], source: str = "config") -> dict[str, Any]:
@@ -183,7 +194,38 @@ def check_config_files(paths: Iterable[str | Path]) -> None:
     """
     for path in paths:
         if Path(path).is_file():
-            read_yaml(path)
+            data = read_yaml(path)
+            if data is not None and not isinstance(data, dict):
+                raise ConfigError(
+                    f"{path}: expected a mapping of sections (key: value), "
+                    f"got a {type(data).__name__}"
+                )
+
+
+def check_config(paths: Sequence[str | Path]) -> dict[str, Any]:
+    """Check config files as the workflow merges them (``config.yaml``, then overlays).
+
+    Each file is parsed strictly (errors name file, line and column), then the
+    merged config is validated; returns it. ``cpd check-config`` runs this:
+    Snakemake reads ``--configfile`` overlays before any workflow code runs, and
+    its own message for a broken one names no file.
+    """
+    merged: dict[str, Any] = {}
+    for path in paths:
+        if not Path(path).is_file():
+            raise ConfigError(f"{path}: no such config file")
+        check_config_files([path])
+        _merge(merged, read_yaml(path) or {})
+    return validate_config(merged, source=" + ".join(map(str, paths)))
+
+
+def _merge(base: dict[str, Any], overlay: Mapping[str, Any]) -> None:
+    """Snakemake's ``--configfile`` update: nested mappings merge, other values replace."""
+    for key, value in overlay.items():
+        if isinstance(value, Mapping) and isinstance(base.get(key), dict):
+            _merge(base[key], value)
+        else:
+            base[key] = copy.deepcopy(value)
 
 
 def load_config(path: str | Path) -> dict[str, Any]:

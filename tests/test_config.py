@@ -10,10 +10,12 @@ import yaml
 from conftest import REPO, snakemake
 
 import cpd.sim
+from cpd.cli import main as cli_main
 from cpd.config import (
     Config,
     ConfigError,
     PPOConfig,
+    check_config,
     load_config,
     load_schema,
     misplaced_target,
@@ -130,7 +132,52 @@ def test_snakemake_rejects_bad_config_before_any_job(workflow_copy: Path, case: 
     result = snakemake(workflow_copy, "-n", "--configfile", "bad.yaml")
     assert result.returncode != 0
     assert expected in result.stdout
-    assert "Job stats" not in result.stdout
+    assert "Job stats" not in result.stdout and "Traceback" not in result.stdout
+
+
+def test_a_misspelt_key_gets_did_you_mean() -> None:
+    with pytest.raises(ConfigError) as error:
+        validate_config({"ppo": {"total_timestep": 5}})
+    assert "'total_timestep': did you mean 'total_timesteps'?" in str(error.value)
+    assert "valid keys: total_timesteps, n_envs" in str(error.value)
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("ppo:\n\ttotal_timesteps: 5\n", "overlay.yaml:2:1: found character '\\t'"),
+        ("- runs\n- 3\n", "overlay.yaml: expected a mapping of sections (key: value), got a list"),
+        ("runs: 2\nruns: 3\n", "overlay.yaml:2:1: duplicate key 'runs'"),
+        ("eval:\n  episods: 3\n", "'episods': did you mean 'episodes'?"),
+    ],
+)
+def test_check_config_names_the_overlay_and_line(
+    tmp_path: Path, monkeypatch, capsys, text: str, message: str
+) -> None:
+    """Snakemake reads overlays before the workflow runs and names no file; this does."""
+    monkeypatch.chdir(REPO)
+    overlay = tmp_path / "overlay.yaml"
+    overlay.write_text(text)
+    assert cli_main(["check-config", str(overlay)]) == 1
+    assert message in capsys.readouterr().err
+
+
+def test_check_config_merges_overlays_as_snakemake_does(monkeypatch, capsys) -> None:
+    monkeypatch.chdir(REPO)
+    assert cli_main(["check-config", "workflow/configs/smoke.yaml"]) == 0
+    assert "scale smoke, results_dir results-smoke" in capsys.readouterr().out
+    merged = check_config(["config.yaml", "workflow/configs/smoke.yaml"])
+    assert merged == load_config_merged(["config.yaml", "workflow/configs/smoke.yaml"])
+
+
+def load_config_merged(paths: list[str]) -> dict:
+    """The merge Snakemake does, by its own function, for comparison."""
+    from snakemake.utils import update_config
+
+    merged: dict = {}
+    for path in paths:
+        update_config(merged, yaml.safe_load(Path(path).read_text()) or {})
+    return validate_config(merged)
 
 
 def test_duplicate_yaml_key_names_file_and_line(tmp_path: Path) -> None:

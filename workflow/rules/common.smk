@@ -344,7 +344,7 @@ def configured(wildcards):
 
     Without it, results/tables/cpd_M7.csv would build although 7 is not in
     memory_sizes. Runs as an input function, so the refusal comes while the
-    DAG is built, before any job.
+    DAG is built, before any job, as the message alone.
     """
     allowed = {
         "object": ("objects", list(CONFIG.objects)),
@@ -357,8 +357,9 @@ def configured(wildcards):
     for name, value in wildcards.items():
         if name in allowed and value not in allowed[name][1]:
             key, values = allowed[name]
-            raise ValueError(
-                f"{name} {value!r} is not in the config's {key} ({', '.join(values)}); "
+            # SystemExit, not an exception: Snakemake would wrap it in a traceback.
+            sys.exit(
+                f"cpd: {name} {value!r} is not in the config's {key} ({', '.join(values)}); "
                 f"add it to {key} or ask for a target within them"
             )
     return []
