@@ -97,6 +97,21 @@ def _check_config(args: argparse.Namespace) -> int:
     return 0
 
 
+def _plan(args: argparse.Namespace) -> int:
+    from cpd.config import scale_name
+    from cpd.plan import plan
+
+    arguments = list(args.snakemake_args)
+    configfiles = [
+        value
+        for k, arg in enumerate(arguments)
+        if arg in ("--configfile", "--configfiles")
+        for value in arguments[k + 1 :][:1]
+    ]
+    print(plan(arguments, Path.cwd(), scale_name(["config.yaml", *configfiles])))
+    return 0
+
+
 def _diff(args: argparse.Namespace) -> int:
     from cpd.results.diff import diff_results
 
@@ -199,6 +214,20 @@ def build_parser() -> argparse.ArgumentParser:
     )
     config_check.set_defaults(run=_check_config)
 
+    estimate = commands.add_parser(
+        "plan",
+        help="what a snakemake command will cost, before it starts",
+        description="Dry-run snakemake with these arguments (from the workflow directory) "
+        "and estimate each rule's jobs and core-minutes, the total core-hours and the "
+        "least wall time: from this machine's benchmark files of earlier runs where they "
+        "exist, else from the figures measured for the shipped scales. "
+        "Example: cpd plan -j2 results/tables/cpd_M100.csv",
+    )
+    estimate.add_argument(
+        "snakemake_args", nargs=argparse.REMAINDER, help="arguments as given to snakemake"
+    )
+    estimate.set_defaults(run=_plan)
+
     compare = commands.add_parser(
         "diff",
         help="what differs between two results trees",
@@ -245,7 +274,12 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    parser = build_parser()
+    args, unknown = parser.parse_known_args(argv)
+    if args.command == "plan":  # snakemake's own options (-j2, --configfile) pass through
+        args.snakemake_args = [*unknown, *args.snakemake_args]
+    elif unknown:
+        parser.error(f"unrecognized arguments: {' '.join(unknown)}")
     try:
         return args.run(args)
     except (FileNotFoundError, ValueError, PermissionError) as error:
