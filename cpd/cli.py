@@ -29,7 +29,15 @@ def _lineage(args: argparse.Namespace) -> int:
     if not path.exists():
         print(f"cpd lineage: no such file: {path}", file=sys.stderr)
         return 1
-    print(render(lineage(path, args.root)))
+    tree = lineage(path, args.root)
+    if tree.stage is None:
+        print(
+            f"cpd lineage: {path} has no provenance record: not an artifact of the workflow "
+            "(tables, runs, demonstrations, experts and their models have one)",
+            file=sys.stderr,
+        )
+        return 1
+    print(render(tree))
     return 0
 
 
@@ -109,6 +117,18 @@ def _plan(args: argparse.Namespace) -> int:
         for value in arguments[k + 1 :][:1]
     ]
     print(plan(arguments, Path.cwd(), scale_name(["config.yaml", *configfiles])))
+    return 0
+
+
+def _set_aside(args: argparse.Namespace) -> int:
+    from cpd.store.inputs import set_aside_files
+
+    files = set_aside_files(args.results)
+    for path in files:
+        print(f"{path} ({path.stat().st_size / 1e6:.1f} MB){' removed' if args.remove else ''}")
+        if args.remove:
+            path.unlink()
+    print(f"{args.results}: {len(files)} set-aside files{' removed' if args.remove else ''}")
     return 0
 
 
@@ -227,6 +247,17 @@ def build_parser() -> argparse.ArgumentParser:
         "snakemake_args", nargs=argparse.REMAINDER, help="arguments as given to snakemake"
     )
     estimate.set_defaults(run=_plan)
+
+    aside = commands.add_parser(
+        "set-aside",
+        help="list (or remove) the corrupt and stale files the workflow moved aside",
+        description="A corrupt input is moved to NAME.corrupt and an output made from inputs "
+        "that are gone to NAME.stale, so the next run rebuilds them; they stay for "
+        "inspection. This lists them with their sizes; --remove deletes them.",
+    )
+    aside.add_argument("results", nargs="?", default="results", help="results directory")
+    aside.add_argument("--remove", action="store_true", help="delete them")
+    aside.set_defaults(run=_set_aside)
 
     compare = commands.add_parser(
         "diff",

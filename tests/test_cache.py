@@ -7,12 +7,14 @@ import json
 import shutil
 import time
 from pathlib import Path
+from types import SimpleNamespace
 
 import pytest
 import yaml
 from conftest import REPO, SMOKE, SMOKE_RESULTS, copy_workflow, snakemake
 
-from cpd.store.cache import CACHE_ENV, OutputCache, job_key
+import cpd.store.cache
+from cpd.store.cache import CACHE_ENV, OutputCache, UnreadableInputError, job_key, run_cached
 from cpd.store.inputs import quarantine
 
 TABLE = f"{SMOKE_RESULTS}/tables/cpd_M100.csv"
@@ -113,6 +115,44 @@ def test_a_corrupt_input_from_the_cache_takes_its_entry_with_it(
     assert str(outputs["scores"]) in str(error) and "aa" * 32 in str(error)
     assert not cache.entry("aa" * 32).exists() and not outputs["scores"].exists()
     assert (outputs["scores"].parent / "scores.csv.corrupt").exists()
+
+
+class _Files(list):
+    """Snakemake's named file lists: iterate the paths, ``items()`` by name."""
+
+    def __init__(self, **named: str) -> None:
+        super().__init__(named.values())
+        self._named = named
+
+    def items(self):
+        return self._named.items()
+
+
+def test_an_unreadable_input_is_named_with_the_fix(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Root reads a chmod 000 file, so the refusal is simulated where the key hashes it."""
+    monkeypatch.setenv(CACHE_ENV, str(tmp_path / "cache"))
+    demo = tmp_path / "results" / "demos" / "cube.h5"
+    demo.parent.mkdir(parents=True)
+    demo.write_bytes(b"x")
+
+    def refuse(path):
+        raise PermissionError(13, "Permission denied", str(path))
+
+    monkeypatch.setattr(cpd.store.cache, "sha256_file", refuse)
+    job = SimpleNamespace(
+        rule="distill_replay",
+        wildcards=_Files(run="0"),
+        params=_Files(lr=1.0),
+        input=_Files(demos=str(demo)),
+        output=_Files(scores=str(tmp_path / "results" / "scores.csv")),
+        config={"results_dir": str(tmp_path / "results")},
+    )
+    with pytest.raises(UnreadableInputError) as error:
+        run_cached(job, lambda: None)
+    assert f"{demo}: an input of distill_replay is not readable" in str(error.value)
+    assert "chmod u+r" in str(error.value)
 
 
 # ---- Drills on the real workflow (smoke config, a cache in a temporary directory) ----

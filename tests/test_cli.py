@@ -1,4 +1,4 @@
-"""The ``cpd`` command on a real smoke tree: verify, lineage, rollout."""
+"""The ``cpd`` command: verify, lineage, rollout on a real smoke tree; its error paths."""
 
 from __future__ import annotations
 
@@ -20,8 +20,50 @@ CPD = str(Path(sys.executable).with_name("cpd"))  # the console script beside py
 
 def test_help_names_every_subcommand() -> None:
     result = subprocess.run([CPD, "--help"], capture_output=True, text=True, check=True)
-    for command in ("verify", "lineage", "rollout"):
+    for command in ("verify", "lineage", "rollout", "plan", "diff", "check-config", "set-aside"):
         assert command in result.stdout
+
+
+@pytest.mark.parametrize(
+    ("manifest", "message"),
+    [
+        ('{"files": {"r/a.csv": 5}}', "entry 'r/a.csv' is 5, not {'sha256': ...}"),
+        ('{"files": [1]}', "expected an object with a 'files' mapping"),
+        ("not json", "manifest.json: not JSON"),
+    ],
+)
+def test_verify_names_a_malformed_manifest(tmp_path: Path, capsys, manifest: str, message: str):
+    (tmp_path / "r").mkdir()
+    (tmp_path / "r" / "manifest.json").write_text(manifest)
+    assert main(["verify", str(tmp_path / "r")]) == 1
+    assert message in capsys.readouterr().err
+
+
+def test_lineage_refuses_paths_outside_the_workflow_and_non_artifacts(
+    tmp_path: Path, capsys
+) -> None:
+    outside = tmp_path / "elsewhere.csv"
+    outside.write_text("a\n")
+    (tmp_path / "work").mkdir()
+    assert main(["lineage", str(outside), "--root", str(tmp_path / "work")]) == 1
+    assert "is outside the workflow directory" in capsys.readouterr().err
+    note = tmp_path / "work" / "notes.txt"
+    note.write_text("x\n")
+    assert main(["lineage", str(note), "--root", str(tmp_path / "work")]) == 1
+    assert "has no provenance record" in capsys.readouterr().err
+
+
+def test_set_aside_lists_then_removes_corrupt_and_stale_files(tmp_path: Path, capsys) -> None:
+    results = tmp_path / "results"
+    (results / "demos").mkdir(parents=True)
+    (results / "demos" / "cube.h5.corrupt").write_bytes(b"x" * 2_000_000)
+    (results / "tables.md.stale").write_text("old")
+    (results / "demos" / "rect.h5").write_text("kept")
+    assert main(["set-aside", str(results)]) == 0
+    out = capsys.readouterr().out
+    assert "cube.h5.corrupt (2.0 MB)" in out and "tables.md.stale" in out and "rect.h5" not in out
+    assert main(["set-aside", str(results), "--remove"]) == 0
+    assert sorted(p.name for p in results.rglob("*") if p.is_file()) == ["rect.h5"]
 
 
 @pytest.fixture

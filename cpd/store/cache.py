@@ -290,6 +290,10 @@ def _console(message: str) -> None:
     print(f"cpd cache: {message}", file=sys.stderr, flush=True)
 
 
+class UnreadableInputError(RuntimeError):
+    """An input the job must hash cannot be read; the message names it and the fix."""
+
+
 def run_cached(job: Any, compute: Callable[[], None]) -> bool:
     """Restore ``job``'s outputs from the cache, or ``compute`` them and store them.
 
@@ -303,7 +307,14 @@ def run_cached(job: Any, compute: Callable[[], None]) -> bool:
         return False
     outputs, names, inputs = _job_description(job)
     wildcards = dict(job.wildcards.items())
-    key = job_key(job.rule, wildcards, dict(job.params.items()), inputs, names)
+    try:
+        key = job_key(job.rule, wildcards, dict(job.params.items()), inputs, names)
+    except PermissionError as error:
+        raise UnreadableInputError(
+            f"{error.filename}: an input of {job.rule} is not readable ({error.strerror}); "
+            "give it back its read permission (chmod u+r) or delete it so the workflow "
+            "rebuilds it"
+        ) from None
     what = " ".join([job.rule, *(f"{k}={v}" for k, v in sorted(wildcards.items()))])
     if cache.restore(key, outputs, names):
         _console(f"{what}: restored {len(outputs)} outputs from {cache.entry(key)}")

@@ -1,4 +1,11 @@
-"""cpd.store.inputs."""
+"""Checked reads of a job's inputs, and the files they set aside.
+
+An input that is unreadable or not what its producer recorded is moved to
+``NAME.corrupt`` (with any cache entry holding its bytes), so the next run
+rebuilds it; an output made from inputs that are gone becomes ``NAME.stale``
+(``cpd.store.provenance.set_aside_stale``). Both stay for a person to inspect
+until ``cpd set-aside --remove`` deletes them.
+"""
 
 from __future__ import annotations
 
@@ -9,6 +16,16 @@ from typing import Any
 
 from cpd.store.cache import OutputCache
 from cpd.store.provenance import sha256_file
+
+SET_ASIDE_SUFFIXES = (".corrupt", ".stale")
+
+
+def set_aside_files(results: str | os.PathLike[str]) -> list[Path]:
+    """Every ``*.corrupt`` and ``*.stale`` file under ``results``, sorted."""
+    root = Path(results)
+    if not root.is_dir():
+        raise FileNotFoundError(f"{root}: no such results directory")
+    return sorted(p for p in root.rglob("*") if p.is_file() and p.suffix in SET_ASIDE_SUFFIXES)
 
 
 class CorruptInputError(RuntimeError):

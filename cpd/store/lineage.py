@@ -109,7 +109,20 @@ class ResultsTree:
                 f"no {MANIFEST_NAME} in {directory}: build it with snakemake "
                 f"{directory}/{MANIFEST_NAME} (and the same --configfile as the results)"
             )
-        return cls(directory, json.loads(path.read_text()))
+        try:
+            manifest = json.loads(path.read_text())
+        except ValueError as error:
+            raise ValueError(f"{path}: not JSON ({error}); rebuild it with snakemake") from None
+        files = manifest.get("files") if isinstance(manifest, dict) else None
+        if not isinstance(files, dict):
+            raise ValueError(f"{path}: expected an object with a 'files' mapping; rebuild it")
+        for name, entry in files.items():
+            if not (isinstance(entry, dict) and isinstance(entry.get("sha256"), str)):
+                raise ValueError(
+                    f"{path}: entry {name!r} is {entry!r}, not {{'sha256': ...}}; rebuild it "
+                    f"with snakemake {directory}/{MANIFEST_NAME}"
+                )
+        return cls(directory, manifest)
 
     @property
     def root(self) -> Path:
@@ -214,7 +227,15 @@ def lineage(
     root = Path(root)
     seen = set() if _seen is None else _seen
     path = Path(artifact)
-    relative = os.fspath(path.relative_to(root)) if path.is_absolute() else os.fspath(path)
+    if path.is_absolute():
+        try:
+            path = path.resolve().relative_to(root.resolve())
+        except ValueError:
+            raise ValueError(
+                f"{artifact} is outside the workflow directory {root.resolve()}; "
+                "run from the workflow directory or pass --root"
+            ) from None
+    relative = os.fspath(path)
     full = root / relative
     node = Node(relative, sha256_file(full) if full.is_file() else None)
     record = provenance_of(full)
