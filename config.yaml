@@ -1,11 +1,12 @@
-# Default scale: a 2-core laptop, `snakemake -j2 results/tables/cpd_M100.csv` in
-# about 3 hours. Every key is documented (with its default) in
-# workflow/schemas/config.schema.yaml.
+# Default scale: a 2-core laptop. `.venv/bin/snakemake -j2 results/tables/cpd_M100.csv`
+# took 2 h 35 min (docs/results.md); `.venv/bin/cpd plan -j2 results/tables/cpd_M100.csv`
+# prints what it will cost here. Every key is documented (with its default) in
+# workflow/schemas/config.schema.yaml; `.venv/bin/cpd check-config` checks a config.
 #
 # Physics is the reference physics (the authors' substep 0.0004 s and PyBullet's
 # 50 solver iterations): experts trained at the fast preset (0.001 s, 20
 # iterations) lost up to 84% of their score at the reference physics (the teddy:
-# 248 -> 39 degrees), so they were exploiting the preset (README, "Experts").
+# 248 -> 39 degrees), so they were exploiting the preset (docs/experts.md).
 # Resets restore a settled snapshot instead of settling each time (reset_mode:
 # snapshot): history-free and 0.3-0.5 s of physics cheaper per episode; experts
 # are scored at the authors' settling reset as well (scores.csv, tables/experts.csv).
@@ -14,7 +15,7 @@
 # one seed per object, so that cpd_M100 stays within about 3 hours; the
 # training reward is scaled by 0.01 so the value loss does not swamp the clipped
 # policy gradient. 500 demonstration episodes per expert (the paper: 1000), so
-# M = 100 is 20% of one demonstration.
+# M = 100 is 20% of one demonstration (the comparison says so beside Table III).
 
 objects: [cube, rect, bunny, cross, teddy]
 expert_seeds: [0]
