@@ -21,6 +21,8 @@ import jsonschema
 import yaml
 
 REFERENCE_TIME_STEP = 0.0004
+PAPER_TIME_STEP = 0.0002
+"""The substep the paper trained at (``paper.yaml``); the authors' code defaults to 0.0004 s."""
 """The authors' PyBullet substep (seconds): with the default solver, the reference physics."""
 
 SCHEMA_PATH = Path(__file__).resolve().parents[1] / "workflow" / "schemas" / "config.schema.yaml"
@@ -272,6 +274,10 @@ class PhysicsConfig(_Section):
         return replace(
             self, bullet_time_step=REFERENCE_TIME_STEP, solver_iterations=None, reset_mode="settle"
         )
+
+    def paper_physics(self) -> PhysicsConfig:
+        """The reference physics at the paper's substep, 0.0002 s: what its experts met."""
+        return replace(self.reference(), bullet_time_step=PAPER_TIME_STEP)
 
     def env_kwargs(self) -> dict[str, Any]:
         """Keyword arguments of ``gymnasium.make("cpd/InHandRotation-v0", ...)``."""

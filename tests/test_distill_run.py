@@ -229,11 +229,11 @@ def test_expert_scores(tmp_path: Path) -> None:
     seed = expert_evaluation_seed(EVAL.seed)
     stats = evaluate_expert(model_path, "cube", 2, seed, PHYSICS)
     reference = evaluate_expert(model_path, "cube", 2, seed, PHYSICS.reference())
-    write_expert_scores(tmp_path / "scores.csv", "cube", stats, reference, seed)
+    write_expert_scores(tmp_path / "scores.csv", "cube", stats, reference, seed, reference)
     lines = (tmp_path / "scores.csv").read_text().splitlines()
     assert lines[0] == (
         "object,episode,reset_seed,return,score,length,return_reference,score_reference,"
-        "upright_score,upright_score_reference"
+        "upright_score,upright_score_reference,score_paper_physics,upright_score_paper_physics"
     )
     assert len(lines) == 3
     assert read_expert_score(tmp_path / "scores.csv") == pytest.approx(stats.mean_score)

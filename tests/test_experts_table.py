@@ -28,6 +28,7 @@ def test_row_reads_selection_both_physics_and_every_seeds_time(tmp_path: Path) -
         _stats([100.0, 140.0]),
         _stats([60.0, 80.0], upright=[60.0, 20.0]),
         seed=0,
+        paper=_stats([50.0, 30.0]),
     )
     metas = []
     for seed, wall in ((0, 600.0), (1, 1200.0)):
@@ -40,7 +41,7 @@ def test_row_reads_selection_both_physics_and_every_seeds_time(tmp_path: Path) -
     assert (row.seed, row.steps) == (1, 2000)
     assert (row.score, row.score_std) == (120.0, 20.0)
     assert (row.score_reference, row.score_reference_std) == (70.0, 10.0)
-    assert row.upright_reference == 40.0
+    assert row.upright_reference == 40.0 and row.score_paper_physics == 40.0
     assert row.reference_over_paper == pytest.approx(70 / 192)
     assert (row.wall_min, row.wall_min_all_seeds) == (20.0, 30.0)
     assert list(experts_table([row])["object"]) == ["cube"]

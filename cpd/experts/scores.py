@@ -34,9 +34,13 @@ EXPERT_SCORE_COLUMNS = (
     "score_reference",
     "upright_score",
     "upright_score_reference",
+    "score_paper_physics",
+    "upright_score_paper_physics",
 )
 """Columns of an expert's ``scores.csv``: one row per evaluation episode, scores in degrees;
-``*_reference``: the same episode at the reference physics (:meth:`PhysicsConfig.reference`);
+``*_reference``: the same episode at the reference physics (:meth:`PhysicsConfig.reference`,
+substep 0.0004 s); ``*_paper_physics``: at the paper's substep, 0.0002 s
+(:meth:`PhysicsConfig.paper_physics`);
 ``upright_*``: the yaw earned while the object stayed upright (``cpd.sim.reward``), which a
 tumble cannot earn. Selection and the paper's tables use ``score``."""
 
@@ -59,17 +63,19 @@ def write_expert_scores(
     stats: EpisodeStats,
     reference: EpisodeStats,
     seed: int,
+    paper: EpisodeStats,
 ) -> None:
     """Per-episode expert results as CSV (``EXPERT_SCORE_COLUMNS``), written atomically.
 
-    ``stats`` at the config's physics, ``reference`` the same reset seeds at the
-    reference physics.
+    ``stats`` at the config's physics, ``reference`` and ``paper`` the same reset
+    seeds at the reference and the paper's physics.
     """
     n_episodes = int(stats.scores.shape[0])
-    if reference.scores.shape[0] != n_episodes:
-        raise ValueError(
-            f"{object_name}: {reference.scores.shape[0]} reference episodes, {n_episodes} others"
-        )
+    for name, other in (("reference", reference), ("paper physics", paper)):
+        if other.scores.shape[0] != n_episodes:
+            raise ValueError(
+                f"{object_name}: {other.scores.shape[0]} {name} episodes, {n_episodes} others"
+            )
     reset_seeds = episode_seeds(seed, n_episodes)
     rows = [
         {
@@ -83,6 +89,8 @@ def write_expert_scores(
             "score_reference": format_score(reference.scores[k]),
             "upright_score": format_score(stats.upright_scores[k]),
             "upright_score_reference": format_score(reference.upright_scores[k]),
+            "score_paper_physics": format_score(paper.scores[k]),
+            "upright_score_paper_physics": format_score(paper.upright_scores[k]),
         }
         for k in range(n_episodes)
     ]

@@ -3,6 +3,7 @@
 One row per object: the selected seed, its evaluation score at the config's
 physics and at the reference physics (the paper's experts are at the latter),
 the upright score at the reference physics (yaw a tumble cannot earn), the
+score at the paper's substep (0.0002 s; the reference physics is 0.0004 s), the
 paper's level (its single-expert student, ``cpd.results.paper.paper_expert_level``)
 and the training wall time of every candidate seed, so a user can tell weak
 teachers from a continual-learning effect and see what the experts cost.
@@ -33,6 +34,7 @@ class ExpertRow:
     score_reference: float
     score_reference_std: float
     upright_reference: float
+    score_paper_physics: float  # at the paper's substep, 0.0002 s
     paper: float
     reference_over_paper: float
     wall_min: float  # the selected seed's training, minutes (its last attempt)
@@ -55,6 +57,7 @@ def expert_row(
     train = np.array([float(r["score"]) for r in rows])
     reference = np.array([float(r["score_reference"]) for r in rows])
     upright = np.array([float(r["upright_score_reference"]) for r in rows])
+    paper_physics = np.array([float(r["score_paper_physics"]) for r in rows])
     results = [json.loads(Path(path).read_text())["result"] for path in metas]
     by_seed = {int(r["seed"]): r for r in results}
     if chosen not in by_seed:
@@ -68,6 +71,7 @@ def expert_row(
         score_reference=float(reference.mean()),
         score_reference_std=float(reference.std()),
         upright_reference=float(upright.mean()),
+        score_paper_physics=float(paper_physics.mean()),
         paper=paper,
         reference_over_paper=float(reference.mean() / paper) if paper else float("nan"),
         wall_min=float(by_seed[chosen]["wall_s"]) / 60,

@@ -1,5 +1,5 @@
-"""Evaluate an object's selected expert as students are, and at the reference physics;
-see cpd.experts.scores.evaluate_expert."""
+"""Evaluate an object's selected expert as students are, and at the reference and the
+paper's physics; see cpd.experts.scores.evaluate_expert."""
 
 import json
 from pathlib import Path
@@ -25,14 +25,17 @@ def compute() -> None:
     physics = PhysicsConfig.from_dict(snakemake.params.physics)
     seed = expert_evaluation_seed(eval_config.seed)
     stats = evaluate_expert(snakemake.input.model, object_name, eval_config.episodes, seed, physics)
-    reference = physics.reference()
-    if reference == physics:
-        reference_stats = stats
-    else:
-        reference_stats = evaluate_expert(
-            snakemake.input.model, object_name, eval_config.episodes, seed, reference
-        )
-    write_expert_scores(snakemake.output.scores, object_name, stats, reference_stats, seed)
+    measured = {physics: stats}
+    for other in (physics.reference(), physics.paper_physics()):
+        if other not in measured:
+            measured[other] = evaluate_expert(
+                snakemake.input.model, object_name, eval_config.episodes, seed, other
+            )
+    reference_stats = measured[physics.reference()]
+    paper_stats = measured[physics.paper_physics()]
+    write_expert_scores(
+        snakemake.output.scores, object_name, stats, reference_stats, seed, paper_stats
+    )
     provenance = make_provenance(
         "evaluate_expert",
         {"object": object_name, "eval": snakemake.params.eval, "physics": snakemake.params.physics},
@@ -47,6 +50,7 @@ def compute() -> None:
             "expert_seed": selection["seed"],
             "summary": stats.summary(),
             "reference_summary": reference_stats.summary(),
+            "paper_physics_summary": paper_stats.summary(),
             "provenance": provenance.to_dict(),
         },
     )
