@@ -202,6 +202,12 @@ def fresh(tmp_path: Path, name: str = "tree") -> Path:
     return copy_workflow(tmp_path / name)
 
 
+def private(cache: Path, tmp_path: Path) -> Path:
+    """A copy of the shared cache for a drill that replaces entries: a recomputed model zip
+    holds new timestamps, so its entry would no longer match the reference tree's bytes."""
+    return Path(shutil.copytree(cache, tmp_path / "private-cache"))
+
+
 def same_file(a: Path, b: Path, name: str) -> bool:
     return (a / name).read_bytes() == (b / name).read_bytes()
 
@@ -311,7 +317,8 @@ def test_a_changed_package_version_misses(cached, tmp_path: Path) -> None:
 
 @pytest.mark.slow
 def test_a_truncated_cached_model_is_a_miss(cached, tmp_path: Path) -> None:
-    reference, cache = cached
+    reference, shared = cached
+    cache = private(shared, tmp_path)
     model = "experts/cube/seed0/best_model.zip"
     stored = entry_of(cache, reference, model) / "files" / model
     stored.write_bytes(stored.read_bytes()[:1000])
@@ -327,7 +334,8 @@ def test_a_model_stored_corrupt_is_named_with_its_entry_then_rebuilt(
 ) -> None:
     """Bytes that were bad when stored pass the entry's own check: the consumer's checked
     read finds them, names file and entry, and sets both aside."""
-    reference, cache = cached
+    reference, shared = cached
+    cache = private(shared, tmp_path)
     selection = reference / SMOKE_RESULTS / "experts/cube/selected.json"
     model = f"experts/cube/seed{json.loads(selection.read_text())['seed']}/best_model.zip"
     entry = entry_of(cache, reference, model)
