@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from cpd.experts.scores import write_expert_scores
-from cpd.results.experts_table import expert_row, experts_table
+from cpd.results.experts_table import HEADERS, expert_row, experts_table, readable
 from cpd.results.paper import load_paper, paper_expert_level
 from cpd.sim.evaluate import EpisodeStats
 
@@ -45,6 +45,7 @@ def test_row_reads_selection_both_physics_and_every_seeds_time(tmp_path: Path) -
     assert row.reference_over_paper == pytest.approx(70 / 192)
     assert (row.wall_min, row.wall_min_all_seeds) == (20.0, 30.0)
     assert list(experts_table([row])["object"]) == ["cube"]
+    assert set(readable(experts_table([row])).columns) == set(HEADERS.values())
 
     (tmp_path / "selected.json").write_text(json.dumps({"seed": 7}))
     with pytest.raises(ValueError, match="selected seed 7"):

@@ -79,6 +79,29 @@ def expert_row(
     )
 
 
+#: The experts table's page headers (degrees, minutes); the CSV keeps the field names.
+HEADERS = {
+    "object": "object",
+    "seed": "seed",
+    "steps": "PPO steps",
+    "score": "training physics",
+    "score_std": "std, training",
+    "score_reference": "reference physics (0.0004 s)",
+    "score_reference_std": "std, reference",
+    "upright_reference": "upright, reference",
+    "score_paper_physics": "paper physics (0.0002 s)",
+    "paper": "paper's single-expert student",
+    "reference_over_paper": "reference / paper",
+    "wall_min": "training, min",
+    "wall_min_all_seeds": "all seeds, min",
+}
+
+
+def readable(table: pd.DataFrame) -> pd.DataFrame:
+    """The table with the page's headers: scores in degrees, times in minutes."""
+    return table.rename(columns=HEADERS)
+
+
 def experts_table(rows: Sequence[ExpertRow]) -> pd.DataFrame:
     """The rows as a table, in the order given (the stream's)."""
     return pd.DataFrame([asdict(row) for row in rows])

@@ -57,7 +57,8 @@ def plot_score_matrix(
         for j in range(n):
             color = "white" if abs(matrix[i, j]) > 0.6 * limit else "black"
             ax.text(j, i, f"{matrix[i, j]:.0f}", ha="center", va="center", color=color)
-    ax.set_title(f"{title} (mean of {runs.shape[0]} runs)")
+    n_runs = runs.shape[0]
+    ax.set_title(f"{title} (mean of {n_runs} run{'s' if n_runs != 1 else ''})")
     fig.tight_layout()
     _save(fig, path)
 

@@ -161,6 +161,7 @@ rule paper_comparison:
             PAPER_COMPARISON["html"],
             caption="../report/paper_comparison.rst",
             category="Against the paper",
+            subcategory="Every cell beside the paper's",
             labels={"table": "paper comparison"},
         ),
         findings=PAPER_COMPARISON["findings"],
@@ -168,6 +169,7 @@ rule paper_comparison:
             PAPER_COMPARISON["findings_html"],
             caption="../report/findings.rst",
             category="Against the paper",
+            subcategory="The paper's findings",
             labels={"table": "findings"},
         ),
     params:

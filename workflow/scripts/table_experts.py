@@ -1,7 +1,7 @@
 """The selected experts at both physics beside the paper's, with their training time;
 see cpd.results.experts_table."""
 
-from cpd.results.experts_table import expert_row, experts_table
+from cpd.results.experts_table import expert_row, experts_table, readable
 from cpd.results.html import write_html
 from cpd.results.paper import load_paper, paper_expert_level
 from cpd.results.tables import write_csv, write_markdown
@@ -24,11 +24,11 @@ rows = [
 table = experts_table(rows)
 output = snakemake.output
 title = (
-    "Experts: both physics, upright, the paper's level, training time"
+    "Experts (degrees): three physics, upright, the paper's level, training time"
     f" (scale: {snakemake.params.scale})"
 )
 write_csv(table, output.table)
-write_markdown(table, output.markdown, title=title)
+write_markdown(readable(table), output.markdown, title=title)
 write_table_provenance(
     output.provenance,
     "table_experts",
