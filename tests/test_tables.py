@@ -224,3 +224,17 @@ def test_learning_curves_figure(tmp_path: Path) -> None:
     pd.DataFrame({"steps": [0], "return": [0.0]}).to_csv(bad, index=False)
     with pytest.raises(ValueError, match="score"):
         figures.plot_learning_curves(path, {"bad": bad})
+
+
+def test_ours_vs_paper_figure(tmp_path: Path) -> None:
+    comparison = pd.DataFrame(
+        {
+            "table": ["cpd", "cpd", "experts"],
+            "paper": [161.0, 89.0, 242.0],
+            "ours": [102.0, 56.0, 85.0],
+        }
+    )
+    first, second = tmp_path / "a" / "f.png", tmp_path / "b" / "f.png"
+    figures.plot_ours_vs_paper(comparison, first, "Ours against the paper (scale: default)")
+    figures.plot_ours_vs_paper(comparison, second, "Ours against the paper (scale: default)")
+    assert _assert_png(first) == _assert_png(second)

@@ -148,6 +148,38 @@ def _ordered(names: Mapping[str, object]) -> list[str]:
     return known + [name for name in names if name not in STRATEGIES]
 
 
+def plot_ours_vs_paper(comparison: pd.DataFrame, path: str | os.PathLike[str], title: str) -> None:
+    """Every compared cell, ours against the paper's, one marker per paper table, and y = x.
+
+    ``comparison`` is :func:`cpd.results.paper.compare`'s frame. Cells on the line
+    reproduce the paper's number; below it, ours is lower.
+    """
+    fig = Figure(figsize=(6.5, 6.0), dpi=DPI)
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot()
+    markers = {"experts": "*", "loss": "s", "baselines": "o", "cpd": "^"}
+    for table, cells in comparison.groupby("table", sort=False):
+        ax.scatter(
+            cells["paper"],
+            cells["ours"],
+            marker=markers.get(str(table), "x"),
+            alpha=0.7,
+            label=f"{table} ({len(cells)} cells)",
+        )
+    values = np.concatenate([comparison["paper"], comparison["ours"]])
+    low, high = float(np.nanmin(values)), float(np.nanmax(values))
+    margin = 0.05 * (high - low or 1.0)
+    ax.plot(
+        [low - margin, high + margin], [low - margin, high + margin], "k--", lw=1, label="y = x"
+    )
+    ax.set_xlabel("paper [deg]")
+    ax.set_ylabel("ours [deg]")
+    ax.set_title(title)
+    ax.legend(loc="upper left")
+    fig.tight_layout()
+    _save(fig, path)
+
+
 def _save(fig: Figure, path: str | os.PathLike[str]) -> None:
     with atomic_path(path) as tmp_path:
         fig.savefig(tmp_path, format="png", dpi=DPI)

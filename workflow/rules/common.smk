@@ -208,6 +208,7 @@ PAPER_COMPARISON = {
     "html": result("tables/paper_comparison.html"),
     "findings": result("findings.md"),
     "findings_html": result("findings.html"),
+    "figure": result("figures/ours_vs_paper.png"),
 }
 UNSEEN_TABLE = {
     "table": result("tables/unseen.csv"),

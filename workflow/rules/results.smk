@@ -172,6 +172,13 @@ rule paper_comparison:
             subcategory="The paper's findings",
             labels={"table": "findings"},
         ),
+        figure=report(
+            PAPER_COMPARISON["figure"],
+            caption="../report/ours_vs_paper.rst",
+            category="Against the paper",
+            subcategory="Every cell beside the paper's",
+            labels={"figure": "ours vs paper"},
+        ),
     params:
         memory_sizes=list(CONFIG.memory_sizes),
         stream=list(CONFIG.objects),

@@ -6,6 +6,7 @@ import numpy as np
 from cpd.config import memory_note
 from cpd.distill.scores import read_episode_scores
 from cpd.experts.scores import read_expert_scores
+from cpd.results.figures import plot_ours_vs_paper
 from cpd.results.findings import (
     Evidence,
     check_findings,
@@ -66,3 +67,4 @@ with atomic_path(snakemake.output.findings) as tmp:
     tmp.write_text(text, encoding="utf-8")
 write_html(snakemake.output.markdown, snakemake.output.html, f"Against the paper{scale}")
 write_html(snakemake.output.findings, snakemake.output.findings_html, f"Findings{scale}")
+plot_ours_vs_paper(comparison, snakemake.output.figure, f"Ours against the paper{scale}")
