@@ -133,6 +133,7 @@ def test_same_inputs_give_identical_scores(
     assert again.files.scores.read_bytes() == replay_run.files.scores.read_bytes()
     progress = [r.getMessage() for r in caplog.records if "ETA" in r.getMessage()]
     assert len(progress) == len(OBJECTS) * (DISTILL.epochs + 1)
+    assert any("sigma* = 1e-06, so values of order 1e12" in r.getMessage() for r in caplog.records)
 
 
 def test_joint_trains_once_and_scores_every_object(demo_paths: list[Path], tmp_path: Path) -> None:

@@ -33,6 +33,7 @@ from cpd.distill import (
     make_strategy,
     make_student,
 )
+from cpd.distill.losses import DETERMINISTIC_EXPERT_STD
 from cpd.distill.scores import (
     JOINT,
     JOINT_EXPERIENCE,
@@ -303,6 +304,13 @@ def run_stream(
 
     label = f"{strategy}{'' if memory_size is None else f' M{memory_size}'} {loss} run {run}"
     progress = _Progress(label, len(stream), distill_cfg.epochs)
+    if loss == "kl":
+        logger.info(
+            "%s: the loss is the paper's KL to N(a*, sigma*^2) with sigma* = %g, so values "
+            "of order 1e12 are expected (cpd.distill.losses)",
+            label,
+            DETERMINISTIC_EXPERT_STD,
+        )
     scores = np.zeros((len(stream), len(objects)), dtype=np.float64)
     episodes = np.zeros((len(stream), len(objects), eval_cfg.episodes), dtype=np.float64)
     train_log: list[EpochRecord] = []
