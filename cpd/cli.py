@@ -99,14 +99,14 @@ def _check_config(args: argparse.Namespace) -> int:
         print(f"cpd check-config: {error}", file=sys.stderr)
         return 1
     print(
-        f"{' + '.join(paths)}: valid; scale {scale_name(paths)}, "
+        f"{' + '.join(paths)}: valid; scale {scale_name(config['results_dir'])}, "
         f"results_dir {config['results_dir']}"
     )
     return 0
 
 
 def _plan(args: argparse.Namespace) -> int:
-    from cpd.config import scale_name
+    from cpd.config import check_config, scale_name
     from cpd.plan import plan
 
     arguments = list(args.snakemake_args)
@@ -116,7 +116,8 @@ def _plan(args: argparse.Namespace) -> int:
         if arg in ("--configfile", "--configfiles")
         for value in arguments[k + 1 :][:1]
     ]
-    print(plan(arguments, Path.cwd(), scale_name(["config.yaml", *configfiles])))
+    config = check_config(["config.yaml", *configfiles])
+    print(plan(arguments, Path.cwd(), scale_name(config["results_dir"])))
     return 0
 
 

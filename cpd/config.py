@@ -139,11 +139,15 @@ PAPER_DEMO_EPISODES = 1000
 """Episodes per demonstration in the paper: its M = 10 / 100 / 1000 are 1% / 10% / 100%."""
 
 
-def scale_name(paths: Iterable[str | Path]) -> str:
-    """The scale a run's config files make: the last shipped overlay (``workflow/configs/
-    NAME.yaml``), else ``default`` (``config.yaml`` plus the user's own overlays, if any)."""
-    shipped = [Path(p).stem for p in paths if Path(p).parent.name == "configs"]
-    return shipped[-1] if shipped else "default"
+def scale_name(results_dir: str) -> str:
+    """The scale a config makes, named by its results tree: ``results`` is the default
+    scale's, ``results-NAME`` scale NAME's (``results-smoke``: smoke), else the tree's name.
+
+    Read from the config's content, not its file names, so the same settings under
+    another file name (or with keys reordered) label, and rerun, nothing new.
+    """
+    name = Path(results_dir).name
+    return "default" if name == "results" else name.removeprefix("results-")
 
 
 def misplaced_target(

@@ -19,6 +19,7 @@ from cpd.config import (
     load_config,
     load_schema,
     misplaced_target,
+    scale_name,
     validate_config,
 )
 from cpd.distill.losses import LOSSES
@@ -212,3 +213,11 @@ def test_a_target_of_another_scale_names_the_config_that_makes_it() -> None:
     default = misplaced_target(["results/tables/cpd_M100.csv"], "results-smoke", ["config.yaml"])
     assert default is not None and "drop the --configfile" in default
     assert misplaced_target(["results/tables/cpd_M100.csv", "-j2"], "results", []) is None
+
+
+def test_scale_is_named_by_the_results_tree_not_the_file_name() -> None:
+    assert scale_name("results") == "default"
+    assert scale_name("results-smoke") == "smoke"
+    assert scale_name("results-paper") == "paper"
+    assert scale_name("/scratch/me/results-paper") == "paper"
+    assert scale_name("mine") == "mine"

@@ -159,8 +159,16 @@ def test_a_corrupt_expert_is_named_then_rebuilt(reference: Path, tmp_path: Path)
     (directory / SMOKE_RESULTS / "demos" / "rect.h5").unlink()  # sample_demos reads it
     failed = build(directory)
     assert failed.returncode != 0
-    log = (directory / "logs" / "smoke" / "sample_demos" / "rect.log").read_text()
-    assert "selected_model.zip: sha256 differs from the one select_expert recorded" in log
+    # Both readers of the model may run at once (-j2): the first names the fault and sets
+    # the file aside, the other names where it went.
+    logs = directory / "logs" / "smoke"
+    text = "".join(
+        (logs / rule / "rect.log").read_text()
+        for rule in ("sample_demos", "evaluate_expert")
+        if (logs / rule / "rect.log").exists()
+    )
+    assert "selected_model.zip: sha256 differs from the one select_expert recorded" in text
+    assert "FileNotFoundError" not in text
     result = build(directory)
     assert result.returncode == 0, result.stdout[-4000:]
     assert_same_table(directory, reference)

@@ -9,7 +9,7 @@ from stable_baselines3 import PPO
 from test_demos import PROVENANCE, TinyEnv, make_demos
 
 from cpd.demos.format import load_checked_demos, write_demos
-from cpd.store.inputs import CorruptInputError, load_model
+from cpd.store.inputs import CorruptInputError, check_readable, load_model
 from cpd.store.provenance import sha256_file
 
 
@@ -54,3 +54,13 @@ def test_truncated_demonstrations_are_set_aside_for_sample_demos(tmp_path: Path)
 def test_a_missing_input_is_not_called_corrupt(tmp_path: Path) -> None:
     with pytest.raises(FileNotFoundError, match="missing"):
         load_checked_demos(tmp_path / "nothing.h5")
+
+
+def test_a_file_another_job_set_aside_is_named_with_where_it_went(tmp_path: Path) -> None:
+    model = tmp_path / "selected_model.zip"
+    (tmp_path / "selected_model.zip.corrupt").write_bytes(b"\0" * 100)
+    with pytest.raises(CorruptInputError, match="another job found it corrupt and moved it to"):
+        check_readable(model)
+    (tmp_path / "selected_model.zip.corrupt").unlink()
+    with pytest.raises(FileNotFoundError, match="missing"):
+        check_readable(model)

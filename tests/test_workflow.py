@@ -113,7 +113,8 @@ def test_smoke_builds_every_result_with_provenance(smoke_tree: Path) -> None:
     made = [
         p
         for p in result_files(smoke_tree)
-        if p.name != "manifest.json" and ".ckpt" not in p.parent.parent.name + p.parent.name
+        if p.name != "manifest.json"
+        and ".ckpt" not in p.parent.parent.name + p.parent.name + p.name
     ]
     assert sorted(manifest) == sorted(str(p.relative_to(smoke_tree)) for p in made)
     for path, entry in manifest.items():

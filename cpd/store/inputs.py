@@ -34,6 +34,12 @@ class CorruptInputError(RuntimeError):
 
 def check_readable(path: Path) -> None:
     if not path.is_file():
+        aside = path.with_name(path.name + ".corrupt")
+        if aside.is_file():  # a job reading it at the same time found it corrupt
+            raise CorruptInputError(
+                f"{path}: another job found it corrupt and moved it to {aside}; run the same "
+                "snakemake command again to rebuild it and everything made from it."
+            )
         raise FileNotFoundError(f"{path}: missing")
     if not os.access(path, os.R_OK):
         raise PermissionError(f"{path}: permission denied (not readable by this user)")

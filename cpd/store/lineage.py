@@ -22,6 +22,7 @@ from cpd.store.provenance import sha256_file
 
 MANIFEST_NAME = "manifest.json"
 CHECKPOINT_SUFFIX = ".ckpt"
+CHECKPOINT_LOCK_SUFFIX = ".ckpt.lock"  # cpd.attempts.ExpertLock, beside its checkpoint
 
 
 @dataclass(frozen=True)
@@ -134,9 +135,13 @@ class ResultsTree:
         return root
 
     def files(self) -> Iterator[Path]:
-        """Every result file, skipping resumable checkpoints (kept on purpose)."""
+        """Every result file, skipping resumable checkpoints and their locks (kept on purpose)."""
         for path in sorted(self.directory.rglob("*")):
-            if path.is_file() and not any(p.endswith(CHECKPOINT_SUFFIX) for p in path.parts):
+            if (
+                path.is_file()
+                and not path.name.endswith(CHECKPOINT_LOCK_SUFFIX)
+                and not any(p.endswith(CHECKPOINT_SUFFIX) for p in path.parts)
+            ):
                 yield path
 
 

@@ -16,8 +16,9 @@ from cpd.store.provenance import canonical, set_aside_stale
 CONFIG = Config.from_dict(config)
 
 
-# Which scale the config files make (smoke, default, paper): pages and tables say it.
-SCALE = scale_name(["config.yaml", *workflow.overwrite_configfiles])
+# Which scale the config makes (smoke, default, paper; named by its results_dir): pages
+# and tables say it.
+SCALE = scale_name(config["results_dir"])
 
 # Each scale writes its own tree (results_dir, logs_dir), so running one scale
 # never replaces another's results.
