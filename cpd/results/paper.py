@@ -149,7 +149,8 @@ def _grid(cells: pd.DataFrame, rows: list[str], column: str) -> list[str]:
         lines.append("| " + " | ".join([*map(str, key), *values]) + " |")
     ratio = cells["ratio"].replace([np.inf, -np.inf], np.nan).dropna()
     if not ratio.empty:
-        lines += ["", f"Median ours / paper over these cells: {ratio.median():.2f}."]
+        median = f"{ratio.median():.2f}".replace("-0.00", "0.00")
+        lines += ["", f"Median ours / paper over these cells: {median}."]
     return lines
 
 

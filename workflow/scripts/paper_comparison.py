@@ -38,7 +38,9 @@ ours = our_cells(
     },
 )
 comparison = compare(load_paper(), ours)
-scale = f" (scale: {params.scale}, {params.runs} runs x {params.episodes} episodes)"
+n_runs = f"{params.runs} run{'s' if params.runs != 1 else ''}"
+n_episodes = f"{params.episodes} episode{'s' if params.episodes != 1 else ''}"
+scale = f" (scale: {params.scale}, {n_runs} x {n_episodes})"
 memory = memory_note(params.memory_sizes, params.demo_episodes)
 write_csv(comparison, snakemake.output.table)
 with atomic_path(snakemake.output.markdown) as tmp:
@@ -55,8 +57,8 @@ evidence = Evidence(
     smoke=params.scale == "smoke",
 )
 note = (
-    f"Stream {', '.join(stream)}. {memory} Ours: mean over {params.runs} runs x "
-    f"{params.episodes} evaluation episodes; intervals are 95% two-level bootstrap "
+    f"Stream {', '.join(stream)}. {memory} Ours: mean over {n_runs} x "
+    f"{n_episodes} of evaluation; intervals are 95% two-level bootstrap "
     "intervals (runs, then episodes within runs, resampled; settings paired by run and "
     "episode, which share seeds and starts). Table I is built from Joint training (one "
     "experience with every demonstration), see docs/design.md."
