@@ -167,7 +167,9 @@ def test_a_corrupt_expert_is_named_then_rebuilt(reference: Path, tmp_path: Path)
         for rule in ("sample_demos", "evaluate_expert")
         if (logs / rule / "rect.log").exists()
     )
-    assert "selected_model.zip: sha256 differs from the one select_expert recorded" in text
+    found = ("sha256 differs from the one select_expert recorded", "not a readable model")
+    assert any(f"selected_model.zip: {problem}" in text for problem in found), text
+    assert "Moved to results-smoke/experts/rect/selected_model.zip.corrupt" in text
     assert "FileNotFoundError" not in text
     result = build(directory)
     assert result.returncode == 0, result.stdout[-4000:]
