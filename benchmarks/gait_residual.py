@@ -27,12 +27,12 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 import torch
-from gait_search import Gait
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv
 
 from cpd.config import Config, load_config
+from cpd.experts.gait import Gait
 from cpd.experts.train import new_model
 from cpd.seeds import expert_evaluation_seed
 from cpd.sim import ENV_ID

@@ -12,8 +12,9 @@ generations the best-so-far mean is checked on 10 fresh starts with the
 settling reset (``evaluate_expert``'s episodes), the paper's score and the
 upright score (yaw while the object's tilt stays below 30 degrees) side by
 side. Rows are appended to ``--out`` as they are measured; the distribution
-mean's parameters at each check go beside it (``.npy``). Needs
-``pip install -e ".[bench]"``.
+mean's parameters at each check go beside it (``.npy``). The workflow's own
+search (``cpd.experts.gait``, rule ``search_gait``) scores on the config's physics
+and checks on starts of its own; this one measures at the reference physics.
 
     python benchmarks/gait_search.py --object cube --period 20 --generations 60 \\
         --out benchmarks/teachers/gait.csv
@@ -32,45 +33,10 @@ import gymnasium as gym
 import numpy as np
 
 from cpd.config import Config, PhysicsConfig, load_config
+from cpd.experts.gait import ACTION_DIM, Gait, mean_scores
 from cpd.seeds import expert_evaluation_seed
 from cpd.sim import ENV_ID
 from cpd.sim.evaluate import episode_seeds
-
-ACTION_DIM = 8
-
-
-@dataclasses.dataclass(frozen=True)
-class Gait:
-    """A periodic open-loop action sequence (see the module docstring)."""
-
-    period: int
-    params: np.ndarray  # (8, 2K + 1): offset, then cos/sin coefficient pairs
-
-    @classmethod
-    def from_vector(cls, period: int, vector: np.ndarray) -> Gait:
-        return cls(period, np.asarray(vector, np.float64).reshape(ACTION_DIM, -1))
-
-    def action(self, t: int) -> np.ndarray:
-        harmonics = np.arange(1, (self.params.shape[1] - 1) // 2 + 1)
-        phase = 2.0 * np.pi * harmonics * t / self.period
-        basis = np.concatenate([[1.0], np.column_stack([np.cos(phase), np.sin(phase)]).ravel()])
-        return np.tanh(self.params @ basis).astype(np.float32)
-
-
-def rollout(env: gym.Env, gait: Gait, seed: int) -> tuple[float, float]:
-    """One episode of ``gait``: (paper score, upright score), degrees."""
-    env.reset(seed=seed)
-    info: dict = {}
-    for t in range(env.spec.max_episode_steps):
-        _, _, terminated, truncated, info = env.step(gait.action(t))
-        if terminated or truncated:
-            break
-    return float(info["score"]), float(info["upright_score"])
-
-
-def mean_scores(env: gym.Env, gait: Gait, seeds: list[int]) -> tuple[float, float]:
-    scores = np.array([rollout(env, gait, seed) for seed in seeds])
-    return float(scores[:, 0].mean()), float(scores[:, 1].mean())
 
 
 def search(args: argparse.Namespace) -> None:

@@ -73,6 +73,7 @@ def _rollout(args: argparse.Namespace) -> int:
         return 1
     physics = model_physics(model)
     physics.setdefault("reset_mode", "settle")  # recorded since reset modes exist
+    physics.setdefault("gait_clock", [])  # recorded since gait clocks exist
     for key in ("bullet_time_step", "solver_iterations", "init_noise"):
         if getattr(args, key) is not None:
             physics[key] = getattr(args, key)
@@ -84,7 +85,7 @@ def _rollout(args: argparse.Namespace) -> int:
     print(f"mean score {stats.mean_score:.2f} deg over {args.episodes} episodes")
     if args.record is not None:  # episode 0 again: same reset seed, same actions
         first = episode_seeds(args.seed, 1)[0]
-        summary = record_rollout(model, args.object, args.record, seed=first, **physics)
+        summary = record_rollout(model, args.object, args.record, seed=first, **config.env_kwargs())
         print(f"recorded episode 0 to {args.record} (score {summary.score_deg:.2f} deg)")
     return 0
 

@@ -267,6 +267,10 @@ class PhysicsConfig(_Section):
     reward: str
     solver_iterations: int | None  # None: PyBullet's default
     reset_mode: str  # "settle" (the authors' reset) or "snapshot"
+    gait_clock: tuple[int, ...]  # periods (env steps) whose phase the observation carries
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "gait_clock", tuple(self.gait_clock))
 
     def reference(self) -> PhysicsConfig:
         """The authors' physics with this config's noise and reward: substep 0.0004 s,
@@ -291,6 +295,7 @@ class PhysicsConfig(_Section):
             "reward": self.reward,
             "solver_iterations": self.solver_iterations,
             "reset_mode": self.reset_mode,
+            "gait_periods": self.gait_clock,
         }
 
 
@@ -341,6 +346,26 @@ class PPOConfig(_Section):
 
 
 @dataclass(frozen=True)
+class GaitConfig(_Section):
+    """The CMA-ES gait primitive of ``expert_method: gait_residual`` and its residual's bound."""
+
+    period: int  # env steps
+    harmonics: int
+    popsize: int
+    generations: int
+    starts: int  # perturbed starts per candidate
+    sigma: float
+    check_every: int  # generations
+    check_episodes: int
+    residual_scale: float
+
+    @property
+    def n_params(self) -> int:
+        """Fourier coefficients: an offset and a cos/sin pair per harmonic, per torque."""
+        return 8 * (2 * self.harmonics + 1)
+
+
+@dataclass(frozen=True)
 class DemosConfig(_Section):
     """How many stochastic expert episodes each demonstration holds."""
 
@@ -383,6 +408,8 @@ class Config:
     logs_dir: str
     objects: tuple[str, ...]
     expert_seeds: tuple[int, ...]
+    expert_method: str  # "ppo" or "gait_residual"
+    gait: GaitConfig
     physics: PhysicsConfig
     ppo: PPOConfig
     demos: DemosConfig
@@ -403,6 +430,8 @@ class Config:
             logs_dir=data["logs_dir"],
             objects=tuple(data["objects"]),
             expert_seeds=tuple(data["expert_seeds"]),
+            expert_method=data["expert_method"],
+            gait=GaitConfig.from_dict(data["gait"]),
             physics=PhysicsConfig.from_dict(data["physics"]),
             ppo=PPOConfig.from_dict(data["ppo"]),
             demos=DemosConfig.from_dict(data["demos"]),
@@ -415,3 +444,14 @@ class Config:
             runs=int(data["runs"]),
             eval=EvalConfig.from_dict(data["eval"]),
         )
+
+    def __post_init__(self) -> None:
+        if (
+            self.expert_method == "gait_residual"
+            and self.gait.period not in self.physics.gait_clock
+        ):
+            raise ConfigError(
+                f"expert_method gait_residual needs the gait's period ({self.gait.period}) in"
+                f" physics.gait_clock (now {list(self.physics.gait_clock)}): the residual reads"
+                f" the gait's phase from the observation; e.g. gait_clock: [{self.gait.period}]"
+            )

@@ -14,6 +14,9 @@ episodes (common random numbers). Every seed is a 32-bit word drawn from
   random numbers: every row S[i, .] and the expert scores are measured on the same
   episodes, so with start-pose noise a difference between rows (forgetting, backward
   transfer) is the student's, not the episodes'.
+- gait search of expert seed ``s`` (``cpd.experts.gait``): CMA-ES ``s + 1``, the
+  generations' starts a NumPy generator seeded ``s``, the checks' starts
+  ``derive_seed(s, 5)``, so a gait is never chosen on the experts' evaluation episodes.
 """
 
 from __future__ import annotations
@@ -21,7 +24,7 @@ from __future__ import annotations
 import numpy as np
 
 # Stream 3 (per-row evaluation seeds) is retired: every row uses the expert stream.
-STUDENT_STREAM, STRATEGY_STREAM, TRAINER_STREAM, EXPERT_STREAM = 0, 1, 2, 4
+STUDENT_STREAM, STRATEGY_STREAM, TRAINER_STREAM, EXPERT_STREAM, GAIT_CHECK_STREAM = 0, 1, 2, 4, 5
 
 
 def derive_seed(entropy: int, *key: int) -> int:

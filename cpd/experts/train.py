@@ -45,6 +45,8 @@ from cpd.experts.checkpoints import (
     restore_rng,
     write_evaluations,
 )
+from cpd.experts.gait import Gait
+from cpd.experts.residual import ResidualGaitPolicy, residual_policy_kwargs
 from cpd.sim.evaluate import make_env, run_episodes
 from cpd.store.codehash import environment
 from cpd.store.provenance import Provenance, atomic_path, config_hash, write_json
@@ -180,13 +182,24 @@ def new_model(
     seed: int,
     use_sde: bool = False,
     net_arch: Sequence[int] | None = None,
+    residual: Residual | None = None,
 ) -> PPO:
-    """A blank PPO expert with the config's settings (``use_sde``, ``net_arch``: recipe probes)."""
+    """A blank PPO expert with the config's settings (``use_sde``, ``net_arch``: recipe probes).
+
+    With ``residual``, the policy is a :class:`ResidualGaitPolicy` over its gait.
+    """
     policy_kwargs: dict[str, Any] = {"log_std_init": ppo.log_std_init}
+    policy: str | type = "MlpPolicy"
     if net_arch is not None:
         policy_kwargs["net_arch"] = list(net_arch)
+    if residual is not None:
+        obs_dim = int(env.observation_space.shape[0])
+        policy = ResidualGaitPolicy
+        policy_kwargs |= residual_policy_kwargs(
+            residual.gait, residual.gait_clock, obs_dim, residual.scale, ppo.log_std_init
+        )
     return PPO(
-        "MlpPolicy",
+        policy,
         env,
         learning_rate=ppo.learning_rate,
         n_steps=ppo.n_steps,
@@ -206,6 +219,15 @@ def new_model(
     )
 
 
+@dataclass(frozen=True)
+class Residual:
+    """What makes an expert a residual over a gait (``expert_method: gait_residual``)."""
+
+    gait: Gait
+    gait_clock: tuple[int, ...]  # the observation's clock periods (physics.gait_clock)
+    scale: float  # gait.residual_scale
+
+
 class _Evaluator:
     """Deterministic evaluation on one environment kept for the whole training."""
 
@@ -222,14 +244,20 @@ class _Evaluator:
 
 
 def _start_or_resume(
-    checkpoints: Checkpoints, env: DummyVecEnv, ppo: PPOConfig, seed: int, best_path: Path
+    checkpoints: Checkpoints,
+    env: DummyVecEnv,
+    ppo: PPOConfig,
+    seed: int,
+    best_path: Path,
+    residual: Residual | None,
 ) -> tuple[PPO, TrainingState]:
     """A new model, or the model and state of the newest usable checkpoint."""
     resumed = checkpoints.latest()
     if resumed is None:
         checkpoints.remove()
         checkpoints.directory.mkdir(parents=True)
-        return new_model(env, ppo, seed), TrainingState(checkpoints.fingerprint, 0)
+        model = new_model(env, ppo, seed, residual=residual)
+        return model, TrainingState(checkpoints.fingerprint, 0)
     step_dir, state = resumed
     # Loaded without the env, then attached: PPO.load(env=...) would queue a
     # reset seed on it, and the first reset must draw from the restored state.
@@ -251,8 +279,12 @@ def train_expert(
     provenance: Provenance,
     callback: BaseCallback | None = None,
     progress_interval_s: float = 60.0,
+    residual: Residual | None = None,
 ) -> TrainResult:
     """Train (or resume) one PPO expert and write ``files``.
+
+    With ``residual``, PPO trains a residual over its gait (``cpd.experts.residual``);
+    the gait's hash is part of the checkpoints' fingerprint (through ``provenance``'s inputs).
 
     ``checkpoint_dir`` is reused across attempts of the same job. Its last
     checkpoint is kept after the outputs are written: a job killed before
@@ -271,6 +303,7 @@ def train_expert(
             "code": provenance.code_hash,
             "object": object_name,
             "seed": seed,
+            "inputs": sorted(provenance.inputs.values()),
             "environment": environment(),
         }
     )
@@ -279,8 +312,13 @@ def train_expert(
     env = _make_vec_env(object_name, physics, ppo)
     evaluate = _Evaluator(object_name, physics, ppo.eval_episodes, seed)
     try:
-        model, state = _start_or_resume(checkpoints, env, ppo, seed, best_path)
+        model, state = _start_or_resume(checkpoints, env, ppo, seed, best_path, residual)
         resumed_from = state.num_timesteps
+        if residual is not None and not state.evaluations:
+            # The untrained residual is (nearly) the gait: the expert never ends below it.
+            state.evaluations.append(evaluate(model, 0))
+            with atomic_path(best_path) as tmp:
+                model.save(tmp)
         log.info(
             "training %s seed %d from step %d to %d",
             object_name,

@@ -293,6 +293,7 @@ def record_rollout(
     reward: str = "paper",
     solver_iterations: int | None = None,
     reset_mode: str = "settle",
+    gait_periods: Sequence[int] = (),
     seed: int = 0,
     deterministic: bool = True,
     name: str | None = None,
@@ -316,6 +317,7 @@ def record_rollout(
         reward=reward,
         solver_iterations=solver_iterations,
         reset_mode=reset_mode,
+        gait_periods=tuple(gait_periods),
         visual_shapes=True,
     )
     try:
@@ -328,6 +330,7 @@ def record_rollout(
             "reward": reward,
             "solver_iterations": solver_iterations,
             "reset_mode": reset_mode,
+            "gait_periods": list(gait_periods),
             "seed": seed,
             "deterministic": deterministic,
         }

@@ -63,7 +63,10 @@ def code_of(rule_name):
 
 # The config sections, key order normalised so that reordering a YAML file
 # reruns nothing (Snakemake compares params by repr).
-SECTION = {name: canonical(config[name]) for name in ("physics", "ppo", "demos", "record", "distill", "eval")}
+SECTION = {
+    name: canonical(config[name])
+    for name in ("gait", "physics", "ppo", "demos", "record", "distill", "eval")
+}
 
 
 EXPERT = {
@@ -76,6 +79,11 @@ EXPERT = {
     )
 }
 EXPERT_CHECKPOINTS = result("experts/{object}/seed{seed}.ckpt")
+# The gait primitive of expert_method gait_residual, one per expert (object, seed).
+GAIT = {
+    "gait": result("experts/{object}/seed{seed}/gait.json"),
+    "generations": result("experts/{object}/seed{seed}/gait_generations.csv"),
+}
 SELECTED = {
     "selection": result("experts/{object}/selected.json"),
     "model": result("experts/{object}/selected_model.zip"),
@@ -96,6 +104,13 @@ def benchmark_path(rule_name, pattern):
     return f"{LOGS}/benchmarks/{rule_name}/{pattern}.tsv"
 
 
+def expert_gait(wildcards):
+    """The gait a residual expert trains over; nothing for plain PPO experts."""
+    if CONFIG.expert_method != "gait_residual":
+        return {}
+    return {"gait": GAIT["gait"].format(**wildcards)}
+
+
 def candidates(kind):
     """One object's ``kind`` file (see EXPERT) of every expert seed."""
     return expand(EXPERT[kind], seed=CONFIG.expert_seeds, allow_missing=True)
@@ -114,6 +129,11 @@ def part1_results():
     """Every result of experts, demonstrations and expert recordings."""
     return [
         *expand(list(EXPERT.values()), object=CONFIG.objects, seed=CONFIG.expert_seeds),
+        *(
+            expand(list(GAIT.values()), object=CONFIG.objects, seed=CONFIG.expert_seeds)
+            if CONFIG.expert_method == "gait_residual"
+            else []
+        ),
         *expand(list(SELECTED.values()), object=CONFIG.objects),
         *expand(DEMOS, object=CONFIG.objects),
         *expand(RECORDING, policy="expert", object=CONFIG.objects),
@@ -430,6 +450,11 @@ def made_from():
     """
     loss = CONFIG.distill.loss
     chain = {}
+    if CONFIG.expert_method == "gait_residual":
+        for name in CONFIG.objects:
+            for seed in CONFIG.expert_seeds:
+                gait = GAIT["gait"].format(object=name, seed=seed)
+                chain[EXPERT["best_model"].format(object=name, seed=seed)] = [gait]
     for name in CONFIG.objects:
         chain[DEMOS.format(object=name)] = [SELECTED["model"].format(object=name)]
         chain[EXPERT_SCORES["scores"].format(object=name)] = [SELECTED["model"].format(object=name)]

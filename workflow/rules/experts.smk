@@ -1,13 +1,39 @@
-# Stage 1: PPO experts, several seeds per object, the selection of the best, and its
-# scores (measured as students are: the tables' reference row).
+# Stage 1: PPO experts (plain, or a residual over a CMA-ES gait), several seeds per
+# object, the selection of the best, and its scores (measured as students are: the
+# tables' reference row).
+
+
+rule search_gait:
+    input:
+        configured,
+    output:
+        **GAIT,
+    params:
+        gait=SECTION["gait"],
+        physics=SECTION["physics"],
+        code=code_of("search_gait"),
+    log:
+        log_path("search_gait", "{object}/seed{seed}"),
+    benchmark:
+        benchmark_path("search_gait", "{object}/seed{seed}")
+    threads: 1
+    resources:
+        mem_mb=1000,
+    conda:
+        "../envs/cpd.yaml"
+    script:
+        "../scripts/search_gait.py"
 
 
 rule train_expert:
     input:
         configured,
+        unpack(expert_gait),
     output:
         **EXPERT,
     params:
+        method=config["expert_method"],
+        gait=SECTION["gait"],
         ppo=SECTION["ppo"],
         physics=SECTION["physics"],
         code=code_of("train_expert"),

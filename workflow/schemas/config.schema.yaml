@@ -33,6 +33,41 @@ properties:
     uniqueItems: true
     items: {type: integer, minimum: 0}
     default: [0]
+  expert_method:
+    description: >-
+      How each expert is trained. ppo: stable-baselines3 PPO from scratch (MlpPolicy).
+      gait_residual: a periodic open-loop gait found by CMA-ES (section gait), then
+      PPO trains a residual on top of it (cpd.experts.residual); needs the gait's
+      period in physics.gait_clock.
+    type: string
+    enum: [ppo, gait_residual]
+    default: ppo
+  gait:
+    description: >-
+      The gait primitive of expert_method gait_residual: a Fourier series of `period`
+      env steps with `harmonics` harmonics per finger torque, found by CMA-ES on the
+      mean score over `starts` perturbed starts per candidate; every `check_every`
+      generations the distribution's mean is checked on `check_episodes` starts of
+      their own, and the best check is the gait.
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      period: {description: Gait period in env steps (0.01 s each)., type: integer, minimum: 2, default: 20}
+      harmonics: {type: integer, minimum: 1, default: 1}
+      popsize: {description: CMA-ES candidates per generation., type: integer, minimum: 2, default: 10}
+      generations: {type: integer, minimum: 1, default: 10}
+      starts: {description: Perturbed starts per candidate (common to a generation)., type: integer, minimum: 1, default: 4}
+      sigma: {description: CMA-ES initial step size., type: number, exclusiveMinimum: 0, default: 0.8}
+      check_every: {description: Generations between checks (the last is always checked)., type: integer, minimum: 1, default: 5}
+      check_episodes: {type: integer, minimum: 1, default: 10}
+      residual_scale:
+        description: >-
+          What the residual may change: the executed mean is gait + residual_scale *
+          (the residual network's output), its std residual_scale * exp(log_std).
+        type: number
+        exclusiveMinimum: 0
+        default: 0.5
   physics:
     description: Simulation settings shared by training, demonstrations and evaluation.
     type: object
@@ -69,6 +104,14 @@ properties:
         type: [integer, "null"]
         minimum: 1
         default: null
+      gait_clock:
+        description: >-
+          Periods (env steps) whose phase (sin, cos of 2 pi t / period) is appended to
+          every observation: experts', demonstrations' and students' alike. Empty: none.
+        type: array
+        uniqueItems: true
+        items: {type: integer, minimum: 2}
+        default: []
   ppo:
     description: Expert training with stable-baselines3 PPO (MlpPolicy defaults otherwise).
     type: object

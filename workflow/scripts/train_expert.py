@@ -10,25 +10,32 @@ log_to(snakemake.log[0])
 
 def compute() -> None:
     # Imported here: a job restored from the cache never pays for torch or the simulator.
-    from cpd.config import PhysicsConfig, PPOConfig
-    from cpd.experts.train import ExpertFiles, train_expert
+    from cpd.config import GaitConfig, PhysicsConfig, PPOConfig
+    from cpd.experts.gait import read_gait
+    from cpd.experts.train import ExpertFiles, Residual, train_expert
     from cpd.store.provenance import make_provenance
 
     object_name, seed = snakemake.wildcards.object, int(snakemake.wildcards.seed)
     params = snakemake.params
+    physics = PhysicsConfig.from_dict(params.physics)
+    settings = {"object": object_name, "method": params.method, "ppo": params.ppo}
+    residual, inputs = None, []
+    if params.method == "gait_residual":
+        gait_config = GaitConfig.from_dict(params.gait)
+        gait_path = snakemake.input.gait
+        residual = Residual(read_gait(gait_path), physics.gait_clock, gait_config.residual_scale)
+        settings["gait"], inputs = params.gait, [gait_path]
     train_expert(
         object_name,
         seed,
         PPOConfig.from_dict(params.ppo),
-        PhysicsConfig.from_dict(params.physics),
+        physics,
         ExpertFiles(**{name: Path(path) for name, path in snakemake.output.items()}),
         Path(params.checkpoint_dir),
         make_provenance(
-            "train_expert",
-            {"object": object_name, "ppo": params.ppo, "physics": params.physics},
-            params.code,
-            seed=seed,
+            "train_expert", {**settings, "physics": params.physics}, params.code, seed, inputs
         ),
+        residual=residual,
     )
 
 

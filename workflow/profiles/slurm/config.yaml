@@ -32,6 +32,7 @@ default-resources:
   cpus_per_task: 1
   disk_mb: 2000
 set-threads:
+  search_gait: 1
   train_expert: 1
   sample_demos: 1
   record_rollout: 1
@@ -46,6 +47,12 @@ set-threads:
 #   Evaluation episode (reset + 100 steps): CPU 1.4-1.6 s (unseen cylinder,
 #   plank) to 1.6-2.8 s (cube to teddy); wall here 2.3-4.2 s.
 set-resources:
+  search_gait:
+    # expert_method gait_residual only. The default's search (10 generations of 10
+    # candidates on 4 starts, 400 episodes) took 13-18 CPU min at 0.0004 s
+    # (benchmarks/teachers); the paper's substep doubles it: 4x that.
+    runtime: 150
+    mem_mb: 1000
   train_expert:
     # 4e6 steps: 21 h (cube) to 32 h (teddy) of CPU; 28-86 h wall under this
     # machine's load. Requested: slices of 24 h (many partitions allow it), each
