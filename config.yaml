@@ -20,14 +20,33 @@
 objects: [cube, rect, bunny, cross, teddy]
 expert_seeds: [0]
 
+# Experts: a periodic gait found by CMA-ES (10 generations of 10 candidates, each
+# scored on 4 perturbed starts), then PPO trains a residual on top of it (40k
+# steps, the ppo section's settings) that may move each torque by 0.5 x its
+# network output. PPO from scratch plateaus at one stroke (the cube 85 degrees at
+# 100k steps); a gait regrasps (docs/experts.md, benchmarks/teachers). The
+# observation carries the gait's phase (gait_clock), the students' too.
+expert_method: gait_residual
+gait:
+  period: 20
+  harmonics: 1
+  popsize: 10
+  generations: 10
+  starts: 4
+  sigma: 0.8
+  check_every: 5
+  check_episodes: 10
+  residual_scale: 0.5
+
 physics:
   bullet_time_step: 0.0004
   reset_mode: snapshot
   init_noise: 0.02
   reward: paper
+  gait_clock: [20]
 
 ppo:
-  total_timesteps: 100000
+  total_timesteps: 40000
   n_envs: 1
   n_steps: 2000
   batch_size: 100
@@ -41,7 +60,7 @@ ppo:
   max_grad_norm: 0.5
   log_std_init: 0.0
   reward_scale: 0.01
-  eval_every: 20000
+  eval_every: 10000
   eval_episodes: 3
 
 demos:

@@ -353,7 +353,8 @@ def describe_run(
         f"cpd: config {' + '.join(os.fspath(p) for p in configfiles)}; "
         f"scale: {scale} ({len(config.get('objects', []))} objects x "
         f"{len(config.get('expert_seeds', []))} expert seeds, "
-        f"{ppo.get('total_timesteps')} PPO steps each at substep "
+        f"{config.get('expert_method', 'ppo')} with {ppo.get('total_timesteps')} PPO steps each"
+        " at substep "
         f"{physics.get('bullet_time_step')} s, {config.get('runs')} runs); "
         f"results_dir: {config.get('results_dir')}"
     ]

@@ -8,11 +8,15 @@ logs_dir: logs/paper
 
 objects: [cube, rect, bunny, cross, teddy]
 expert_seeds: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19]
+# The paper's method: PPO from scratch, no gait clock in the observation (the
+# default's gait_residual is not measured at this scale).
+expert_method: ppo
 
 physics:
   bullet_time_step: 0.0002
   init_noise: 0.0
   reward: paper
+  gait_clock: []
 
 ppo:
   total_timesteps: 4000000

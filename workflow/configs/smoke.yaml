@@ -10,12 +10,22 @@ logs_dir: logs/smoke
 objects: [cube, rect]
 expert_seeds: [0, 1]
 
+# The default's experts (config.yaml: expert_method gait_residual), at a search of
+# 2 generations of 2 candidates on 1 start.
+gait:
+  popsize: 2
+  generations: 2
+  starts: 1
+  check_every: 1
+  check_episodes: 1
+
 physics:
   bullet_time_step: 0.001
   solver_iterations: 20
   reset_mode: snapshot
   init_noise: 0.0
   reward: paper
+  gait_clock: [20]
 
 ppo:
   total_timesteps: 200
