@@ -27,11 +27,12 @@ def tree(tmp_path: Path) -> tuple[Path, Path]:
     (package / "sim").mkdir(parents=True)
     (package / "__init__.py").write_text("")
     (package / "sim" / "__init__.py").write_text("from cpd.sim.env import STEPS\n")
-    (package / "sim" / "env.py").write_text("import numpy\nSTEPS = 100\n")
+    (package / "sim" / "env.py").write_text("import numpy\nSTEPS = 100\nTABLE = 'table.csv'\n")
     (package / "experts.py").write_text("def f():\n    from cpd import sim\n")
     (package / "unused.py").write_text("X = 1\n")
     (package / "data").mkdir()
     (package / "data" / "table.csv").write_text("a\n1\n")
+    (package / "data" / "other.csv").write_text("b\n1\n")  # no reachable module names it
     workflow = tmp_path / "workflow"
     (workflow / "rules").mkdir(parents=True)
     (workflow / "scripts").mkdir()
@@ -55,9 +56,11 @@ def test_rule_code_changes_with_any_reachable_module_only(tree) -> None:
     before = rule_code("train", workflow, package)
     (package / "unused.py").write_text("X = 2\n")
     assert rule_code("train", workflow, package) == before
-    (package / "sim" / "env.py").write_text("import numpy\nSTEPS = 200\n")  # two hops away
-    changed = rule_code("train", workflow, package)
+    (package / "sim" / "env.py").write_text("import numpy\nSTEPS = 200\nTABLE = 'table.csv'\n")
+    changed = rule_code("train", workflow, package)  # two hops away
     assert changed != before
+    (package / "data" / "other.csv").write_text("b\n2\n")
+    assert rule_code("train", workflow, package) == changed
     (package / "data" / "table.csv").write_text("a\n2\n")
     assert rule_code("train", workflow, package) != changed
 
@@ -86,13 +89,12 @@ def test_every_rule_hashes_its_own_code_and_reaches_config_py() -> None:
     relative = {
         p.relative_to(PACKAGE_ROOT).as_posix() for p in files if p.is_relative_to(PACKAGE_ROOT)
     }
-    assert {
-        "config.py",
-        "experts/train.py",
-        "sim/env.py",
-        "results/data/paper_results.csv",
-    } <= relative
-    assert "store/lineage.py" not in relative
+    assert {"config.py", "experts/train.py", "experts/residual.py", "sim/env.py"} <= relative
+    assert not {"store/lineage.py", "data/job_minutes.csv", "results/data/paper_results.csv"} & (
+        relative
+    )
+    paper = code_files("paper_comparison", WORKFLOW)
+    assert PACKAGE_ROOT / "results" / "data" / "paper_results.csv" in paper
 
 
 def test_environment_names_versions_machine_and_meshes() -> None:

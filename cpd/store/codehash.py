@@ -110,7 +110,7 @@ def import_closure(script: Path, root: Path = PACKAGE_ROOT) -> list[Path]:
 
 
 def package_data(root: Path = PACKAGE_ROOT) -> list[Path]:
-    """Files of the package that are not code (e.g. ``data/paper_results.csv``)."""
+    """Files of the package that are not code (tables, meshes the package ships)."""
     return sorted(
         p
         for p in root.rglob("*")
@@ -146,11 +146,18 @@ def _digest(parts: Iterable[tuple[str, bytes]]) -> str:
 
 
 def code_files(rule: str, workflow_dir: Path, root: Path = PACKAGE_ROOT) -> list[Path]:
-    """The rule's script, the package modules it imports, and the package's data files."""
+    """The rule's script, the package modules it imports, and the data files they name.
+
+    A data file counts when its file name appears in one of those modules (the
+    paper's tables in ``cpd/results/paper.py``), so editing the planner's job
+    minutes reruns no expert.
+    """
     rules_dir = Path(workflow_dir) / "rules"
     script = rule_script(rule_text(rules_dir, rule), rules_dir)
     closure = import_closure(script, root) if script is not None else []
-    return [*closure, *package_data(root)]
+    sources = [path.read_text() for path in closure]
+    data = [p for p in package_data(root) if any(p.name in source for source in sources)]
+    return [*closure, *data]
 
 
 def rule_code(rule: str, workflow_dir: Path, root: Path = PACKAGE_ROOT) -> str:
