@@ -21,7 +21,7 @@ objects: [cube, rect, bunny, cross, teddy]
 expert_seeds: [0]
 
 # Experts: a periodic gait found by CMA-ES (10 generations of 10 candidates, each
-# scored on 4 perturbed starts), then PPO trains a residual on top of it (40k
+# scored on 4 perturbed starts by its upright score: a tumble earns nothing), then PPO trains a residual on top of it (40k
 # steps, the ppo section's settings) that may move each torque by 0.5 x its
 # network output. PPO from scratch plateaus at one stroke (the cube 85 degrees at
 # 100k steps); a gait regrasps (docs/experts.md, benchmarks/teachers). The
@@ -34,6 +34,7 @@ gait:
   generations: 10
   starts: 4
   sigma: 0.8
+  objective: upright_score
   check_every: 5
   check_episodes: 10
   residual_scale: 0.5

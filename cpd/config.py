@@ -355,6 +355,7 @@ class GaitConfig(_Section):
     generations: int
     starts: int  # perturbed starts per candidate
     sigma: float
+    objective: str  # "upright_score" or "score"
     check_every: int  # generations
     check_episodes: int
     residual_scale: float

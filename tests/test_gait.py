@@ -123,8 +123,8 @@ def test_a_gait_search_is_deterministic_and_keeps_its_best_check(tmp_path: Path)
     first, second = search(tmp_path, "a"), search(tmp_path, "b")
     record = json.loads(first.gait.read_text())
     assert record["gait"] == json.loads(second.gait.read_text())["gait"]
-    checks = [check["score"] for check in record["checks"]]
-    assert len(checks) == 2 and record["check_score"] == max(checks)
+    checks = [check["upright_score"] for check in record["checks"]]  # the default objective
+    assert len(checks) == 2 and record["check_upright_score"] == max(checks)
     assert record["chosen_generation"] == 1 + checks.index(max(checks))
     assert record["episodes"] == 2 * 2 * 1  # generations x popsize x starts
     rows = list(csv.DictReader(first.generations.open()))

@@ -5,7 +5,8 @@ PPO from scratch plateaus at one stroke of the fingers (the cube near 85° in
 easy to write down. A gait is a Fourier series of period ``T`` env steps per
 torque, squashed into the action box,
 ``a_j(t) = tanh(c_j + sum_k [u_jk cos(2 pi k t / T) + v_jk sin(2 pi k t / T)])``,
-and CMA-ES (the ``cma`` package) maximises its mean score over ``starts``
+and CMA-ES (the ``cma`` package) maximises its mean ``objective`` (by default
+the upright score: a gait that tumbles the object earns nothing) over ``starts``
 perturbed starts, drawn afresh every generation and shared by the generation's
 candidates (common random numbers), so a gait that works from one start only
 cannot win. Every ``check_every`` generations the distribution's mean is scored
@@ -96,12 +97,15 @@ class GaitFiles:
     generations: Path  # CSV: one row per generation
 
 
+OBJECTIVES = ("score", "upright_score")
+"""What :func:`mean_scores` returns, in order; ``gait.objective`` names one."""
+
 GENERATION_FIELDS = [
     "generation",
     "episodes",
     "wall_s",
-    "mean_score",
-    "best_score",
+    "mean_objective",
+    "best_objective",
     "check_score",
     "check_upright_score",
 ]
@@ -130,6 +134,7 @@ def search_gait(
     options = {"seed": seed + 1, "popsize": gait_config.popsize, "verbose": -9}
     strategy = cma.CMAEvolutionStrategy(np.zeros(gait_config.n_params), gait_config.sigma, options)
     rng = np.random.default_rng(seed)
+    objective = OBJECTIVES.index(gait_config.objective)
     rows: list[dict[str, Any]] = []
     checks: list[dict[str, Any]] = []
     best_fitness, episodes, start = -np.inf, 0, time.monotonic()
@@ -139,7 +144,7 @@ def search_gait(
             seeds = [int(s) for s in rng.integers(0, 2**31, gait_config.starts)]
             candidates = strategy.ask()
             fitness = [
-                mean_scores(env, Gait.from_vector(gait_config.period, c), seeds)[0]
+                mean_scores(env, Gait.from_vector(gait_config.period, c), seeds)[objective]
                 for c in candidates
             ]
             episodes += len(candidates) * len(seeds)
@@ -148,8 +153,8 @@ def search_gait(
             row: dict[str, Any] = {
                 "generation": generation,
                 "episodes": episodes,
-                "mean_score": round(float(np.mean(fitness)), 3),
-                "best_score": round(float(best_fitness), 3),
+                "mean_objective": round(float(np.mean(fitness)), 3),
+                "best_objective": round(float(best_fitness), 3),
                 "check_score": "",
                 "check_upright_score": "",
             }
@@ -159,8 +164,8 @@ def search_gait(
                 score, upright = mean_scores(env, mean_gait, check_seeds)
                 row["check_score"], row["check_upright_score"] = round(score, 3), round(upright, 3)
                 checks.append({"generation": generation, "score": score, "upright_score": upright})
-                if best is None or score > best[0]:
-                    best = (score, mean_gait)
+                if best is None or (score, upright)[objective] > best[0]:
+                    best = ((score, upright)[objective], mean_gait)
             row["wall_s"] = round(time.monotonic() - start, 1)
             rows.append(row)
             _log_progress(object_name, seed, generation, gait_config.generations, row)
@@ -171,7 +176,7 @@ def search_gait(
         writer = csv.DictWriter(handle, fieldnames=GENERATION_FIELDS)
         writer.writeheader()
         writer.writerows(rows)
-    chosen = max(checks, key=lambda check: check["score"])
+    chosen = max(checks, key=lambda check: check[gait_config.objective])
     write_json(
         files.gait,
         {
@@ -180,15 +185,17 @@ def search_gait(
             "chosen_generation": chosen["generation"],
             "check_score": chosen["score"],
             "check_upright_score": chosen["upright_score"],
+            "objective": gait_config.objective,
             "checks": checks,
             "episodes": episodes,
         },
     )
     log.info(
-        "gait %s seed %d: generation %d checked best, %.1f deg (upright %.1f) on %d starts",
+        "gait %s seed %d: generation %d checked best (%s), %.1f deg (upright %.1f) on %d starts",
         object_name,
         seed,
         chosen["generation"],
+        gait_config.objective,
         chosen["score"],
         chosen["upright_score"],
         len(check_seeds),
@@ -200,16 +207,18 @@ def _log_progress(
     object_name: str, seed: int, generation: int, generations: int, row: dict[str, Any]
 ) -> None:
     rate = generation / max(row["wall_s"], 1e-9)
-    check = f", check {row['check_score']:.1f} deg" if row["check_score"] != "" else ""
+    check = ""
+    if row["check_score"] != "":
+        check = f", check {row['check_score']:.1f} deg (upright {row['check_upright_score']:.1f})"
     log.info(
-        "gait %s seed %d: generation %d/%d, mean %.1f, best %.1f deg%s; %.2f generations/min,"
-        " ETA %.0f s",
+        "gait %s seed %d: generation %d/%d, objective mean %.1f, best %.1f deg%s;"
+        " %.2f generations/min, ETA %.0f s",
         object_name,
         seed,
         generation,
         generations,
-        row["mean_score"],
-        row["best_score"],
+        row["mean_objective"],
+        row["best_objective"],
         check,
         60 * rate,
         (generations - generation) / rate,

@@ -59,6 +59,14 @@ properties:
       generations: {type: integer, minimum: 1, default: 10}
       starts: {description: Perturbed starts per candidate (common to a generation)., type: integer, minimum: 1, default: 4}
       sigma: {description: CMA-ES initial step size., type: number, exclusiveMinimum: 0, default: 0.8}
+      objective:
+        description: >-
+          What the search maximises and its checks compare: upright_score (yaw
+          earned while the object's tilt stays within 30 degrees of its start, so a
+          tumble earns nothing) or score (the paper's task score).
+        type: string
+        enum: [upright_score, score]
+        default: upright_score
       check_every: {description: Generations between checks (the last is always checked)., type: integer, minimum: 1, default: 5}
       check_episodes: {type: integer, minimum: 1, default: 10}
       residual_scale:
