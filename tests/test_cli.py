@@ -116,6 +116,9 @@ def test_lineage_of_a_table_reaches_runs_demos_and_experts(smoke_tree: Path) -> 
     selected = next(c for c in first_demos.children if c.stage == "select_expert" and c.children)
     experts = [c for c in selected.children if c.stage == "train_expert"]
     assert experts and all(c.config_hash and c.code_hash for c in experts)
+    # Each expert is a residual over its gait (the smoke config's expert_method).
+    gaits = [g for c in experts for g in c.children if g.stage == "search_gait"]
+    assert len(gaits) == len(experts) and all(g.path.endswith("gait.json") for g in gaits)
     text = render(tree)
     assert "(inputs shown above)" in text  # later runs share the demonstrations
 

@@ -254,10 +254,12 @@ def test_reference_physics_is_the_authors_whatever_the_preset() -> None:
             "reset_mode": "snapshot",
             "init_noise": 0.02,
             "reward": "paper",
+            "gait_clock": [20],
         }
     )
     reference = fast.reference()
     assert (reference.bullet_time_step, reference.solver_iterations) == (0.0004, None)
+    assert reference.gait_clock == (20,)  # the observation is the policy's, at any physics
     assert reference.reset_mode == "settle"
     assert (reference.init_noise, reference.reward) == (0.02, "paper")
     assert reference.reference() == reference

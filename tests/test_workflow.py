@@ -67,7 +67,7 @@ def result_files(directory: Path) -> list[Path]:
 
 
 TABLE = f"{SMOKE_RESULTS}/tables/cpd_M100.csv"
-UPSTREAM = {"train_expert", "select_expert", "sample_demos", "evaluate_expert"}
+UPSTREAM = {"search_gait", "train_expert", "select_expert", "sample_demos", "evaluate_expert"}
 
 
 @pytest.mark.slow
@@ -84,7 +84,9 @@ def test_smoke_builds_every_result_with_provenance(smoke_tree: Path) -> None:
         model = results / "experts" / name / "selected_model.zip"
         demos_path = results / "demos" / f"{name}.h5"
         demos = load_demos(demos_path)
-        assert demos.n_episodes == config["demos"]["episodes"] and demos.obs.shape[1] == 262
+        clock = 2 * len(config["physics"]["gait_clock"])  # sin, cos per period
+        assert demos.n_episodes == config["demos"]["episodes"]
+        assert demos.obs.shape[1] == 262 + clock
         provenance = read_provenance(demos_path)
         assert provenance["expert_model_sha256"] == sha256_file(model)
         assert provenance["seed"] == config["demos"]["seed"]
@@ -156,6 +158,15 @@ def test_smoke_reruns_only_what_changed(smoke_tree: Path) -> None:
         snakemake(smoke_tree, "-n", MANIFEST, "--configfile", "changed.yaml").stdout
     )
     assert counts["train_expert"] == 4 and counts["table_cpd"] == 1, counts
+    assert "search_gait" not in counts, counts
+
+    # A gait setting reruns the gait searches and the experts over them.
+    changed["gait"]["sigma"] = 0.5
+    (smoke_tree / "changed.yaml").write_text(json.dumps(changed))
+    counts = job_counts(
+        snakemake(smoke_tree, "-n", MANIFEST, "--configfile", "changed.yaml").stdout
+    )
+    assert counts["search_gait"] == 4 and counts["train_expert"] == 4, counts
 
 
 @pytest.mark.slow
