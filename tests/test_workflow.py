@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 from conftest import MANIFEST, REPO, SMOKE, SMOKE_RESULTS, copy_workflow, snakemake
 
-from cpd.config import load_config
+from cpd.config import check_config, load_config
 from cpd.demos.format import load_demos, read_provenance
 from cpd.store.provenance import sha256_file
 
@@ -46,6 +46,7 @@ def test_default_target_dry_run(workflow_copy: Path) -> None:
     objects, seeds = len(config["objects"]), len(config["expert_seeds"])
     counts = job_counts(result.stdout)
     assert counts["train_expert"] == objects * seeds
+    assert config["expert_method"] == "gait_residual" and counts["search_gait"] == objects * seeds
     for rule in ("select_expert", "sample_demos", "evaluate_expert"):
         assert counts[rule] == objects
     memory_sizes = len(config["memory_sizes"])
@@ -67,13 +68,20 @@ def result_files(directory: Path) -> list[Path]:
 
 
 TABLE = f"{SMOKE_RESULTS}/tables/cpd_M100.csv"
+
+
+def smoke_config(directory: Path) -> dict:
+    """The smoke config as the workflow merges it: config.yaml, then the overlay."""
+    return check_config([directory / "config.yaml", directory / SMOKE])
+
+
 UPSTREAM = {"search_gait", "train_expert", "select_expert", "sample_demos", "evaluate_expert"}
 
 
 @pytest.mark.slow
 def test_smoke_builds_every_result_with_provenance(smoke_tree: Path) -> None:
     results = smoke_tree / SMOKE_RESULTS
-    config = load_config(smoke_tree / SMOKE)
+    config = smoke_config(smoke_tree)
     assert not (smoke_tree / "results").exists()  # the default scale's tree is untouched
     for pointer in results.glob("experts/*/*.ckpt/latest.json"):
         assert json.loads(pointer.read_text())["steps"] == config["ppo"]["total_timesteps"]
@@ -131,7 +139,7 @@ def test_smoke_reruns_only_what_changed(smoke_tree: Path) -> None:
     assert time.monotonic() - start < 30
 
     # Reordered keys rerun nothing.
-    changed = load_config(smoke_tree / SMOKE)
+    changed = smoke_config(smoke_tree)
     changed["ppo"] = dict(reversed(changed["ppo"].items()))
     (smoke_tree / "changed.yaml").write_text(json.dumps(changed))
     result = snakemake(smoke_tree, "-n", MANIFEST, "--configfile", "changed.yaml")
@@ -178,7 +186,7 @@ def test_smoke_table_is_byte_identical_when_rebuilt_from_scratch(
     result = snakemake(fresh, "-j2", TABLE, "--configfile", SMOKE, timeout=1500)
     assert result.returncode == 0, result.stdout[-5000:]
     assert (fresh / TABLE).read_bytes() == (smoke_tree / TABLE).read_bytes()
-    for name in load_config(smoke_tree / SMOKE)["objects"]:
+    for name in smoke_config(smoke_tree)["objects"]:
         first = load_demos(smoke_tree / SMOKE_RESULTS / "demos" / f"{name}.h5")
         again = load_demos(fresh / SMOKE_RESULTS / "demos" / f"{name}.h5")
         assert (first.obs == again.obs).all() and (first.actions == again.actions).all()

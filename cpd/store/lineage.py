@@ -61,8 +61,10 @@ def provenance_source(artifact: Path) -> Path | None:
     name, parent = artifact.name, artifact.parent
     if artifact.suffix == ".h5":
         return artifact
-    if name in {"meta.json", "selected.json", "scores.json"}:
+    if name in {"meta.json", "selected.json", "scores.json", "gait.json"}:
         return artifact
+    if name == "gait_generations.csv":
+        return parent / "gait.json"  # beside an expert seed's files, with its own record
     if parent.name.startswith("seed") or parent.name.startswith("run"):
         return parent / "meta.json"  # an expert seed's or a continual run's files
     if name == "selected_model.zip":
