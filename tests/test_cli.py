@@ -116,9 +116,12 @@ def test_lineage_of_a_table_reaches_runs_demos_and_experts(smoke_tree: Path) -> 
     selected = next(c for c in first_demos.children if c.stage == "select_expert" and c.children)
     experts = [c for c in selected.children if c.stage == "train_expert"]
     assert experts and all(c.config_hash and c.code_hash for c in experts)
-    # Each expert is a residual over its gait (the smoke config's expert_method).
-    gaits = [g for c in experts for g in c.children if g.stage == "search_gait"]
-    assert len(gaits) == len(experts) and all(g.path.endswith("gait.json") for g in gaits)
+    # Each expert is a residual over its gait (the smoke config's expert_method); a
+    # seed's model and meta.json share one record, expanded once.
+    expanded = [c for c in experts if not c.seen_before]
+    for expert in expanded:
+        gaits = [g for g in expert.children if g.stage == "search_gait"]
+        assert [g.path for g in gaits] == [expert.path.rsplit("/", 1)[0] + "/gait.json"]
     text = render(tree)
     assert "(inputs shown above)" in text  # later runs share the demonstrations
 
