@@ -1,20 +1,19 @@
 # Default scale: a 2-core laptop. `.venv/bin/snakemake -j2 results/tables/cpd_M100.csv`
-# took 2 h 35 min (docs/results.md); `.venv/bin/cpd plan -j2 results/tables/cpd_M100.csv`
+# took 2 h 35 min with the previous PPO experts (docs/results.md); `.venv/bin/cpd plan -j2 results/tables/cpd_M100.csv`
 # prints what it will cost here. Every key is documented (with its default) in
 # workflow/schemas/config.schema.yaml; `.venv/bin/cpd check-config` checks a config.
 #
-# Physics is the reference physics (the authors' substep 0.0004 s and PyBullet's
+# Physics is the reference physics (substep 0.0004 s, the paper's is 0.0002 s, and PyBullet's
 # 50 solver iterations): experts trained at the fast preset (0.001 s, 20
 # iterations) lost up to 84% of their score at the reference physics (the teddy:
 # 248 -> 39 degrees), so they were exploiting the preset (docs/experts.md).
 # Resets restore a settled snapshot instead of settling each time (reset_mode:
 # snapshot): history-free and 0.3-0.5 s of physics cheaper per episode; experts
 # are scored at the authors' settling reset as well (scores.csv, tables/experts.csv).
-# The reference physics costs 2.2x the preset per PPO step, so the budget is
-# 100k PPO steps per expert (the preset's cube plateaus from about 100k) and
-# one seed per object, so that cpd_M100 stays within about 3 hours; the
-# training reward is scaled by 0.01 so the value loss does not swamp the clipped
-# policy gradient. 500 demonstration episodes per expert (the paper: 1000), so
+# The reference physics costs 2.2x the preset per PPO step, so each expert
+# gets one seed and a gait search plus 40k residual steps (below), so that
+# cpd_M100 stays within a few hours; the training reward is scaled by 0.01 so
+# the value loss does not swamp the clipped policy gradient. 500 demonstration episodes per expert (the paper: 1000), so
 # M = 100 is 20% of one demonstration (the comparison says so beside Table III).
 
 objects: [cube, rect, bunny, cross, teddy]
