@@ -149,6 +149,40 @@ def test_killed_training_resumes_from_its_checkpoint(tmp_path: Path, object_name
         assert torch.equal(a, b)
 
 
+@pytest.mark.slow
+def test_training_killed_mid_episode_resumes_exactly(tmp_path: Path) -> None:
+    """Rollouts of 50 steps end mid-episode: the resumed env replays its episode's actions."""
+    ppo = {**TINY_PPO, "total_timesteps": 200, "n_steps": 50, "batch_size": 50, "eval_every": 100}
+
+    def run(directory: Path, callback: BaseCallback | None = None):
+        config = tiny_config(ppo=ppo, physics={"init_noise": 0.02})
+        provenance = make_provenance("train_expert", {"ppo": ppo}, "test-code", seed=0)
+        return train_expert(
+            "cube",
+            0,
+            config.ppo,
+            config.physics,
+            files_in(directory / "out"),
+            directory / "out.ckpt",
+            provenance,
+            callback=callback,
+        )
+
+    with pytest.raises(Interrupted):
+        run(tmp_path / "killed", callback=KillAfter(150))
+    pointer = json.loads((tmp_path / "killed" / "out.ckpt" / "latest.json").read_text())
+    assert pointer["steps"] == 150  # half-way through the second episode
+    resumed = run(tmp_path / "killed")
+    straight = run(tmp_path / "straight")
+    assert resumed.resumed_from_step == 150 and straight.final_return == resumed.final_return
+    for a, b in zip(
+        actor_weights(tmp_path / "killed" / "out" / "final_model.zip"),
+        actor_weights(tmp_path / "straight" / "out" / "final_model.zip"),
+        strict=True,
+    ):
+        assert torch.equal(a, b)
+
+
 class FakeModel:
     def save(self, path: Path) -> None:
         Path(path).write_bytes(b"model")

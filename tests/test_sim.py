@@ -143,6 +143,28 @@ def test_interleaved_envs_match_a_separate_process() -> None:
     np.testing.assert_array_equal(obs_b, np.array(other["teddy"], dtype=np.float32))
 
 
+def test_replaying_an_episode_from_its_reset_state_gives_its_state_back() -> None:
+    """What a resumed training does mid-episode: reset from the saved state, step the actions."""
+    env = make("rect", init_noise=0.05, gait_periods=[20])
+    env.reset(seed=5)
+    for action in random_actions(37):
+        observation, *_ = env.step(action)
+    actions, state = env.unwrapped.episode_actions, env.unwrapped.reset_rng_state
+    assert actions.shape == (37, 8)
+    again = make("rect", init_noise=0.05, gait_periods=[20])
+    again.reset(seed=99)  # another episode first: the replay must not depend on it
+    generator = np.random.Generator(np.random.PCG64())
+    generator.bit_generator.state = state
+    again.unwrapped.np_random = generator
+    again.reset()
+    for action in actions:
+        replayed, *_ = again.step(action)
+    np.testing.assert_array_equal(replayed, observation)
+    assert again.unwrapped.score_deg == env.unwrapped.score_deg
+    env.close()
+    again.close()
+
+
 @pytest.mark.parametrize("reset_mode", ["settle", "snapshot"])
 @pytest.mark.parametrize("name", cpd.sim.OBJECT_NAMES)
 def test_rollout_does_not_depend_on_earlier_episodes(name: str, reset_mode: str) -> None:

@@ -74,8 +74,9 @@ def capture_rng(env: DummyVecEnv) -> dict[str, Any]:
         "numpy": np.random.get_state(),
         "torch": torch.get_rng_state(),
         # Checkpoints follow the reset that began each env's current episode;
-        # the resumed job's first reset must draw that episode's start again.
+        # the resumed job draws that episode's start again and replays its actions.
         "envs": [e.unwrapped.reset_rng_state for e in env.envs],
+        "episode_actions": [e.unwrapped.episode_actions for e in env.envs],
     }
 
 
@@ -87,6 +88,30 @@ def restore_rng(env: DummyVecEnv, rng: Mapping[str, Any]) -> None:
         generator = np.random.Generator(np.random.PCG64())
         generator.bit_generator.state = state
         e.unwrapped.np_random = generator
+
+
+def replay_episodes(env: DummyVecEnv, rng: Mapping[str, Any]) -> tuple[np.ndarray, np.ndarray]:
+    """Bring every env back to where its checkpoint found it; the observations and episode starts.
+
+    Called after :func:`restore_rng`: each env resets from its restored state and
+    steps its episode's actions again (through its wrappers, so Monitor's episode
+    sums are rebuilt). A rollout that ended mid-episode (an object that left the
+    hand, ``n_steps`` not a multiple of the episode) then resumes exactly; what
+    comes back is what PPO's next rollout starts from (``_last_obs``,
+    ``_last_episode_starts``).
+    """
+    observations, starts = [], []
+    for e, actions in zip(env.envs, rng["episode_actions"], strict=True):
+        observation, _ = e.reset()
+        for action in actions:
+            observation, _, terminated, truncated, _ = e.step(action)
+            if terminated or truncated:
+                raise RuntimeError(
+                    "a replayed episode ended before its checkpoint: not deterministic"
+                )
+        observations.append(observation)
+        starts.append(len(actions) == 0)
+    return np.stack(observations), np.array(starts)
 
 
 class Checkpoints:

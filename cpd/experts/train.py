@@ -7,11 +7,11 @@ actions) and a checkpoint is written, so a killed job that is started again
 continues from its last update instead of from step 0.
 
 Resuming restores the model, optimiser, step counters, evaluation history and
-the Python, NumPy, torch and environment random states; the environments
-restart from a reset, which depends on nothing that ran before it, so a
-resumed run matches an uninterrupted one exactly whenever rollouts end on
-episode boundaries (``n_steps`` a multiple of 100 and no episode ended early by
-the object leaving the hand).
+the Python, NumPy, torch and environment random states; each environment
+resets from the state that began its current episode (a reset depends on
+nothing that ran before it) and steps that episode's actions again, so a
+resumed run matches an uninterrupted one exactly, mid-episode too (an object
+that left the hand early, ``n_steps`` not a multiple of 100).
 """
 
 from __future__ import annotations
@@ -42,6 +42,7 @@ from cpd.experts.checkpoints import (
     Evaluation,
     TrainingState,
     capture_rng,
+    replay_episodes,
     restore_rng,
     write_evaluations,
 )
@@ -260,10 +261,12 @@ def _start_or_resume(
         return model, TrainingState(checkpoints.fingerprint, 0)
     step_dir, state = resumed
     # Loaded without the env, then attached: PPO.load(env=...) would queue a
-    # reset seed on it, and the first reset must draw from the restored state.
+    # reset seed on it, and the replay's reset must draw from the restored state.
     model = PPO.load(step_dir / "model.zip", device="cpu")
     model.set_env(env)
     restore_rng(env, state.rng)
+    # SB3's rollout state: set, its learn() starts from it instead of resetting.
+    model._last_obs, model._last_episode_starts = replay_episodes(env, state.rng)
     if (step_dir / "best_model.zip").is_file():
         shutil.copyfile(step_dir / "best_model.zip", best_path)
     return model, state

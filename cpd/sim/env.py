@@ -138,6 +138,7 @@ class InHandRotationEnv(gym.Env):
         self._start_tilt = 0.0
         self._yaw = self._upright_yaw = 0.0
         self._steps = 0
+        self._episode_actions: list[np.ndarray] = []
 
     # -- physics --------------------------------------------------------------------
 
@@ -190,12 +191,14 @@ class InHandRotationEnv(gym.Env):
         self._start_tilt = tilt_deg(self._pose)
         self._yaw = self._upright_yaw = 0.0
         self._steps = 0
+        self._episode_actions = []
         return self._observation(self._settled_links), {"score": 0.0, "upright_score": 0.0}
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         if not self._settled:
             raise RuntimeError("call reset() before step()")
         action = self._check_action(action)
+        self._episode_actions.append(action)
         self._apply(action)
         previous, self._pose = self._pose, self.scene.object_pose()
         self._yaw += yaw_step(previous, self._pose)
@@ -253,6 +256,16 @@ class InHandRotationEnv(gym.Env):
         checkpoint is written after the reset that began the current episode.
         """
         return copy.deepcopy(self._reset_rng_state)
+
+    @property
+    def episode_actions(self) -> np.ndarray:
+        """The actions stepped since the latest reset, ``(steps, 8)``, as executed.
+
+        A reset depends on nothing before it and the physics is deterministic, so
+        resetting from :attr:`reset_rng_state` and stepping these again brings the
+        env back to exactly its current state: how a training resumes mid-episode.
+        """
+        return np.array(self._episode_actions, dtype=np.float64).reshape(-1, 2 * N_FINGERS)
 
     @property
     def score_deg(self) -> float:
