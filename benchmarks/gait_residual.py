@@ -58,7 +58,8 @@ class ResidualGait(gym.Wrapper):
 
 
 def make(object_name: str, physics: dict, gait: Gait, scale: float) -> gym.Env:
-    env = gym.make(ENV_ID, object=object_name, gait_periods=(gait.period,), **physics)
+    # The gait's own clock replaces the config's (physics.gait_clock).
+    env = gym.make(ENV_ID, object=object_name, **{**physics, "gait_periods": (gait.period,)})
     return ResidualGait(env, gait, scale)
 
 
