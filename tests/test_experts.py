@@ -72,9 +72,11 @@ def train(
     seed: int = 0,
     object_name: str = "cube",
     init_noise: float = 0.0,
+    ppo: dict | None = None,
 ):
-    config = tiny_config(ppo=TINY_PPO, physics={"init_noise": init_noise})
-    provenance = make_provenance("train_expert", {"ppo": TINY_PPO}, "test-code", seed=seed)
+    ppo = TINY_PPO if ppo is None else ppo
+    config = tiny_config(ppo=ppo, physics={"init_noise": init_noise})
+    provenance = make_provenance("train_expert", {"ppo": ppo}, "test-code", seed=seed)
     return train_expert(
         object_name,
         seed,
@@ -155,18 +157,7 @@ def test_training_killed_mid_episode_resumes_exactly(tmp_path: Path) -> None:
     ppo = {**TINY_PPO, "total_timesteps": 200, "n_steps": 50, "batch_size": 50, "eval_every": 100}
 
     def run(directory: Path, callback: BaseCallback | None = None):
-        config = tiny_config(ppo=ppo, physics={"init_noise": 0.02})
-        provenance = make_provenance("train_expert", {"ppo": ppo}, "test-code", seed=0)
-        return train_expert(
-            "cube",
-            0,
-            config.ppo,
-            config.physics,
-            files_in(directory / "out"),
-            directory / "out.ckpt",
-            provenance,
-            callback=callback,
-        )
+        return train(directory, callback, init_noise=0.02, ppo=ppo)
 
     with pytest.raises(Interrupted):
         run(tmp_path / "killed", callback=KillAfter(150))
