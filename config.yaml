@@ -19,15 +19,18 @@
 objects: [cube, rect, bunny, cross, teddy]
 expert_seeds: [0]
 
-# Experts: a periodic gait found by CMA-ES (10 generations of 10 candidates, each
-# scored on 4 perturbed starts by its upright score: a tumble earns nothing), then PPO trains a residual on top of it (40k
+# Experts: a periodic gait of 40 steps (0.4 s) found by CMA-ES (10 generations of 10
+# candidates, each scored on 4 perturbed starts by its upright score: a tumble earns
+# nothing), then PPO trains a residual on top of it (40k
 # steps, the ppo section's settings) that may move each torque by 0.5 x its
 # network output. PPO from scratch plateaus at one stroke (the cube 85 degrees at
 # 100k steps); a gait regrasps (docs/experts.md, benchmarks/teachers). The
-# observation carries the gait's phase (gait_clock), the students' too.
+# observation carries the gait's phase (gait_clock), the students' too. Period 40
+# scored higher upright than period 20 on all five objects, at less wall time
+# (docs/experts.md; workflow/configs/gait_period20.yaml reruns period 20).
 expert_method: gait_residual
 gait:
-  period: 20
+  period: 40
   harmonics: 1
   popsize: 10
   generations: 10
@@ -43,7 +46,7 @@ physics:
   reset_mode: snapshot
   init_noise: 0.02
   reward: paper
-  gait_clock: [20]
+  gait_clock: [40]
 
 ppo:
   total_timesteps: 40000

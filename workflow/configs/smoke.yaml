@@ -25,7 +25,7 @@ physics:
   reset_mode: snapshot
   init_noise: 0.0
   reward: paper
-  gait_clock: [20]
+  gait_clock: [40]
 
 ppo:
   total_timesteps: 200
