@@ -13,8 +13,9 @@
 # The reference physics costs 2.2x the preset per PPO step, so each expert
 # gets one seed and a gait search plus 40k residual steps (below), so that
 # cpd_M100 stays within a few hours; the training reward is scaled by 0.01 so
-# the value loss does not swamp the clipped policy gradient. 500 demonstration episodes per expert (the paper: 1000), so
-# M = 100 is 20% of one demonstration (the comparison says so beside Table III).
+# the value loss does not swamp the clipped policy gradient. 500 demonstration episodes per expert (the paper: 1000);
+# M counts episodes of the paper's 1000-episode demonstration, so M = 100 keeps 50
+# episodes here, the paper's 10% (docs/design.md, "What M counts").
 
 objects: [cube, rect, bunny, cross, teddy]
 expert_seeds: [0]

@@ -178,21 +178,6 @@ def misplaced_target(
     return None
 
 
-def memory_note(memory_sizes: Iterable[int], demo_episodes: int) -> str:
-    """What each M means here beside the paper (a share of one demonstration)."""
-    shares = ", ".join(
-        f"M = {m}: {min(m, demo_episodes) / demo_episodes:.0%} here, "
-        f"{min(m, PAPER_DEMO_EPISODES) / PAPER_DEMO_EPISODES:.0%} in the paper"
-        for m in memory_sizes
-    )
-    if demo_episodes == PAPER_DEMO_EPISODES:
-        return f"Memory sizes are the paper's shares of a demonstration ({shares})."
-    return (
-        f"Memory sizes are not the paper's shares: a demonstration has {demo_episodes} "
-        f"episodes here, {PAPER_DEMO_EPISODES} in the paper ({shares})."
-    )
-
-
 def check_config_files(paths: Iterable[str | Path]) -> None:
     """Parse every config file strictly (duplicate keys, syntax) before Snakemake uses them.
 
@@ -417,7 +402,7 @@ class Config:
     record: RecordConfig
     distill: DistillConfig
     strategies: tuple[str, ...]
-    memory_sizes: tuple[int, ...]  # episodes
+    memory_sizes: tuple[int, ...]  # episodes of the paper's 1000-episode demonstration
     losses: tuple[str, ...]
     unseen_objects: tuple[str, ...]
     runs: int

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from cpd.results.paper import compare, comparison_markdown, load_paper, our_cells
+from cpd.results.paper import compare, comparison_markdown, load_paper, memory_note, our_cells
 from cpd.results.tables import baselines_table_long, cpd_table_long, loss_table_long, write_csv
 
 STREAM = ["cube", "rect", "bunny", "cross", "teddy"]
@@ -84,3 +84,11 @@ def test_comparison_places_our_cells_beside_the_paper(tmp_path: Path) -> None:
     assert experts.loc[("Expert", "cube")].ours == 190
     assert experts.loc[("Expert, reference physics", "cube")].ours == 95
     assert experts.loc[("Expert, reference physics", "cube")].ratio == 95 / 242
+
+
+def test_memory_note_says_what_each_memory_keeps() -> None:
+    note = memory_note([10, 100, 1000], 500)
+    assert "a demonstration has 500 episodes here" in note
+    assert "M = 10: 5 episodes, 1%; M = 100: 50 episodes, 10%; M = 1000: 500 episodes, 100%" in note
+    assert memory_note([100], 1000).startswith("Memory sizes are the paper's")
+    assert "M = 100: 1 episode, 50%" in memory_note([100], 2)

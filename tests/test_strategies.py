@@ -19,6 +19,7 @@ from cpd.distill.strategies import (
     Strategy,
     concatenate_experiences,
     make_strategy,
+    memory_episodes,
 )
 
 T = 4  # transitions per episode
@@ -273,3 +274,24 @@ def test_factory_names_and_errors():
         make_strategy("ReplayBR")
     with pytest.raises(ValueError, match="valid priorities"):
         make_strategy("ReplayRP", 10, priority="reward")
+
+
+@pytest.mark.parametrize(
+    ("memory_size", "demo_episodes", "kept"),
+    [
+        (10, 1000, 10),
+        (100, 1000, 100),
+        (1000, 1000, 1000),
+        (10, 500, 5),
+        (100, 500, 50),
+        (1000, 500, 500),
+        (100, 2, 1),
+        (10, 20, 1),
+    ],
+)
+def test_memory_keeps_the_papers_share_of_a_demonstration(
+    memory_size: int, demo_episodes: int, kept: int
+) -> None:
+    """M counts episodes of the paper's 1000-episode demonstration: 10 / 100 / 1000 keep
+    1% / 10% / 100% of any demonstration, and never nothing."""
+    assert memory_episodes(memory_size, demo_episodes) == kept

@@ -23,7 +23,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from cpd.config import DistillConfig, EvalConfig, PhysicsConfig
+from cpd.config import PAPER_DEMO_EPISODES, DistillConfig, EvalConfig, PhysicsConfig
 from cpd.demos.format import Demonstrations, load_checked_demos
 from cpd.distill import (
     EpochLog,
@@ -41,6 +41,7 @@ from cpd.distill.scores import (
     write_episode_scores,
     write_scores,
 )
+from cpd.distill.strategies import memory_episodes
 from cpd.seeds import (
     STRATEGY_STREAM,
     STUDENT_STREAM,
@@ -177,6 +178,19 @@ def check_memory_size(strategy: str, memory_size: int | None) -> None:
         )
 
 
+def _demo_episodes(
+    experiences: Sequence[Demonstrations], demo_paths: Sequence[str | os.PathLike[str]]
+) -> int:
+    """Episodes per demonstration, equal across the stream (M is a share of one)."""
+    counts = {str(path): e.n_episodes for e, path in zip(experiences, demo_paths, strict=True)}
+    if len(set(counts.values())) != 1:
+        raise ValueError(
+            "every demonstration of a stream must have the same number of episodes, since"
+            f" the memory size is a share of one: {counts}"
+        )
+    return next(iter(counts.values()))
+
+
 def relevant_distill_settings(strategy: str, section: Mapping[str, Any]) -> dict[str, Any]:
     """The keys of the ``distill`` config section that a run of ``strategy`` depends on.
 
@@ -271,7 +285,8 @@ def run_stream(
 ) -> RunResult:
     """Distil the demonstrations at ``demo_paths`` (stream order) into one blank student.
 
-    ``memory_size`` is M in episodes for the replay strategies and must be None for Naive,
+    ``memory_size`` is M for the replay strategies (episodes of a paper-sized
+    demonstration; ``memory_episodes`` gives what is kept) and must be None for Naive,
     Cumulative and Joint. ``distill_cfg.loss`` is ignored in favour of ``loss``. After each
     experience ``i`` the student is written to ``student_after_{i}_{object}.zip`` and
     evaluated with deterministic actions for ``eval_cfg.episodes`` episodes on every object;
@@ -291,9 +306,22 @@ def run_stream(
     names = tuple(e.object_name for e in stream)
     seeds = RunSeeds.derive(run, len(stream), eval_cfg.seed)
     files = RunFiles.in_dir(out_dir, names)
+    kept = None
+    if memory_size is not None:
+        demo_episodes = _demo_episodes(experiences, demo_paths)
+        kept = memory_episodes(memory_size, demo_episodes)
+        logger.info(
+            "M = %d: the memory keeps %d of a demonstration's %d episodes (%.0f%%, the"
+            " paper's share M / %d)",
+            memory_size,
+            kept,
+            demo_episodes,
+            100 * kept / demo_episodes,
+            PAPER_DEMO_EPISODES,
+        )
     continual_strategy = make_strategy(
         strategy,
-        memory_size_episodes=memory_size,
+        memory_size_episodes=kept,
         episode_length=EPISODE_STEPS,
         seed=seeds.strategy,
         priority=distill_cfg.priority,
@@ -358,6 +386,7 @@ def run_stream(
         {
             "strategy": strategy,
             "memory_size": memory_size,
+            "memory_episodes": kept,
             "loss": loss,
             "run": run,
             "stream": list(objects),

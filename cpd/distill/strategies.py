@@ -35,6 +35,7 @@ from typing import ClassVar, Literal
 
 import numpy as np
 
+from cpd.config import PAPER_DEMO_EPISODES
 from cpd.demos.format import Demonstrations
 
 Priority = Literal["return", "score"]
@@ -390,6 +391,16 @@ class ReplayRPR(ReplayRP):
 STRATEGIES: dict[str, type[Strategy]] = {
     cls.name: cls for cls in (Naive, Cumulative, Joint, ReplayBR, ReplayEX, ReplayRP, ReplayRPR)
 }
+
+
+def memory_episodes(memory_size: int, demo_episodes: int) -> int:
+    """The episodes a memory of size M keeps when a demonstration has ``demo_episodes``.
+
+    M counts episodes of the paper's demonstration of 1000, so a memory keeps the
+    paper's share of a demonstration (M = 10 / 100 / 1000: 1% / 10% / 100%) whatever
+    the scale samples: at 500 episodes per expert M = 100 keeps 50. At least one.
+    """
+    return max(1, round(memory_size * demo_episodes / PAPER_DEMO_EPISODES))
 
 
 def make_strategy(

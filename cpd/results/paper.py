@@ -12,15 +12,34 @@ the workflow's long tables (mean over runs and 95% bootstrap interval), and
 from __future__ import annotations
 
 import os
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
+from cpd.config import PAPER_DEMO_EPISODES
+from cpd.distill.strategies import memory_episodes
+
 PAPER_DATA = Path(__file__).resolve().parent / "data" / "paper_results.csv"
 KEYS = ["table", "key", "memory_size", "experience", "object"]
 COMPARISON_COLUMNS = [*KEYS, "paper", "ours", "ci_low", "ci_high", "n_runs", "ratio"]
+
+
+def memory_note(memory_sizes: Sequence[int], demo_episodes: int) -> str:
+    """What each M keeps here beside the paper: the same share of a demonstration."""
+    parts = []
+    for m in memory_sizes:
+        n = memory_episodes(m, demo_episodes)
+        parts.append(f"M = {m}: {n} episode{'' if n == 1 else 's'}, {n / demo_episodes:.0%}")
+    kept = "; ".join(parts)
+    if demo_episodes == PAPER_DEMO_EPISODES:
+        return f"Memory sizes are the paper's, in episodes of one demonstration ({kept})."
+    return (
+        f"M counts episodes of the paper's {PAPER_DEMO_EPISODES}-episode demonstration; a"
+        f" demonstration has {demo_episodes} episodes here, so each memory keeps the paper's"
+        f" share of it ({kept})."
+    )
 
 
 #: The experts' rows of the comparison: each is set beside :func:`paper_expert_level`.
@@ -158,7 +177,7 @@ def comparison_markdown(comparison: pd.DataFrame, title_note: str = "", cpd_note
     """The paper's tables in their own shapes, every cell "ours [95% CI] / paper" (degrees).
 
     ``title_note`` follows the title (e.g. the scale); ``cpd_note`` heads Table III
-    (e.g. where the memory sizes are not the paper's shares of a demonstration).
+    (e.g. what each memory size keeps of a demonstration).
     The ratio of every cell is in the comparison's CSV.
     """
     sections = []

@@ -205,7 +205,9 @@ properties:
       enum: [Naive, Cumulative, ReplayBR, ReplayEX, ReplayRP, ReplayRPR]
     default: [Naive, ReplayBR, ReplayRP, ReplayRPR, ReplayEX, Cumulative]
   memory_sizes:
-    description: Replay memory sizes M, in episodes (the buffer holds M * 100 transitions).
+    description: >-
+      Replay memory sizes M, in episodes of the paper's 1000-episode demonstration: a memory
+      keeps the share M / 1000 of a demonstration (at least one episode of 100 transitions).
     type: array
     minItems: 1
     uniqueItems: true

@@ -3,7 +3,6 @@ see cpd.results.paper and cpd.results.findings."""
 
 import numpy as np
 
-from cpd.config import memory_note
 from cpd.distill.scores import read_episode_scores
 from cpd.experts.scores import read_expert_scores
 from cpd.results.figures import plot_ours_vs_paper
@@ -15,7 +14,7 @@ from cpd.results.findings import (
     settings_of,
 )
 from cpd.results.html import write_html
-from cpd.results.paper import compare, comparison_markdown, load_paper, our_cells
+from cpd.results.paper import compare, comparison_markdown, load_paper, memory_note, our_cells
 from cpd.results.tables import write_csv
 from cpd.store.provenance import atomic_path, log_to
 
