@@ -1,9 +1,10 @@
 # The default scale at one memory size (M = 100) and one loss (kl): the paper's
 # findings that the runs of results/tables/cpd_M100.csv can check, plus Joint
-# (3 runs), at 50 jobs instead of the full default's 181. Experts,
-# demonstrations and continual runs are the default's own (the cache restores
-# them after the default target has run); findings that need M = 10, M = 1000
-# or other losses say "not measured".
+# (3 runs), at 50 jobs instead of the full default's 181; findings that need
+# M = 10, M = 1000 or other losses say "not measured". Its own results tree:
+# the cache restores the gait searches and expert training from a default run,
+# but not what follows (selection records upstream paths with their results_dir,
+# so the demonstrations' keys differ): it recomputes demonstrations and runs.
 #   .venv/bin/snakemake -j2 results-default-M100/findings.md --configfile workflow/configs/default_M100.yaml
 results_dir: results-default-M100
 logs_dir: logs/default-M100
