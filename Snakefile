@@ -9,6 +9,7 @@ from snakemake.utils import min_version
 
 from cpd.cluster import announce_run, check_partition_limits
 from cpd.config import ConfigError, check_config_files, validate_config
+from cpd.store.lineage import made_from_as_recorded
 
 min_version("9.0")
 
@@ -54,7 +55,7 @@ include: "workflow/rules/manifest.smk"
 # Only the planning Snakemake: a cluster job's own Snakemake would see the
 # outputs of jobs still running as gone.
 if workflow.is_main_process:
-    for stale in set_aside_stale(made_from()):
+    for stale in set_aside_stale(made_from_as_recorded(made_from())):
         logger.warning(f"{stale}: made from inputs that are gone; moved to {stale}.stale to rebuild it")
 
 

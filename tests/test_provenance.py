@@ -11,12 +11,14 @@ from pathlib import Path
 
 import pytest
 
+from cpd.store.lineage import made_from_as_recorded
 from cpd.store.provenance import (
     atomic_path,
     canonical,
     config_hash,
     make_provenance,
     package_versions,
+    set_aside_stale,
     sha256_file,
     write_json,
     write_manifest,
@@ -118,3 +120,40 @@ def test_scene_directories_of_killed_processes_are_removed(tmp_path: Path) -> No
     orphan.mkdir()
     Scene(None, 0.0004).close()
     assert not orphan.exists()
+
+
+def _table_made_from(runs: list[str]) -> None:
+    """A table under results/tables whose sidecar records ``runs`` as its inputs."""
+    for run in runs:
+        Path(run).parent.mkdir(parents=True, exist_ok=True)
+        Path(run).write_text("score\n1\n")
+    Path("results/tables").mkdir(parents=True, exist_ok=True)
+    Path("results/tables/cpd_M100.csv").write_text("table\n")
+    record = make_provenance("table_cpd", {}, "c0de", inputs=runs)
+    Path("results/tables/cpd_M100.json").write_text(json.dumps({"provenance": record.to_dict()}))
+
+
+def test_a_table_is_set_aside_only_when_what_it_was_made_from_is_gone(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.chdir(tmp_path)
+    made = ["results/cpd/Naive/run0/scores.csv", "results/cpd/Naive/run1/scores.csv"]
+    _table_made_from(made)
+    # Another config would make it from one more run, not there yet: not stale.
+    wanted = {"results/tables/cpd_M100.csv": [*made, "results/cpd/Naive/run2/scores.csv"]}
+    assert set_aside_stale(made_from_as_recorded(wanted)) == []
+    assert Path("results/tables/cpd_M100.csv").is_file()
+    # A run it was made from is gone: stale, whatever the config lists.
+    Path(made[0]).unlink()
+    assert set_aside_stale(made_from_as_recorded(wanted)) == ["results/tables/cpd_M100.csv"]
+    assert Path("results/tables/cpd_M100.csv.stale").is_file()
+
+
+def test_an_output_without_a_record_is_judged_by_the_configs_inputs(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.chdir(tmp_path)
+    Path("out.csv").write_text("x\n")
+    Path("kept.csv").write_text("x\n")
+    assert set_aside_stale(made_from_as_recorded({"out.csv": ["kept.csv"]})) == []
+    assert set_aside_stale(made_from_as_recorded({"out.csv": ["gone.csv"]})) == ["out.csv"]

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import json
 import os
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -94,6 +94,27 @@ def provenance_of(artifact: str | os.PathLike[str]) -> Record | None:
     if provenance is None:
         return None
     return Record(artifact, source, provenance)
+
+
+def made_from_as_recorded(chain: Mapping[str, Iterable[str]]) -> dict[str, list[str]]:
+    """``chain`` (output -> inputs), with each output that lacks an input re-listed as recorded.
+
+    The workflow lists what today's config would make each output from. After a
+    change of config (another memory size, more losses) a table's new inputs do
+    not exist yet, yet it was made from files that are all there: Snakemake
+    reruns it for its changed inputs, so it is not stale. Only an output whose
+    *recorded* inputs are gone is. An output without a record keeps the
+    config's list. Paths are relative to the workflow directory, as recorded.
+    """
+    listed = {}
+    for output, inputs in chain.items():
+        inputs = list(inputs)
+        if os.path.exists(output) and not all(os.path.exists(path) for path in inputs):
+            record = provenance_of(output)
+            if record is not None and record.inputs:
+                inputs = sorted(record.inputs)
+        listed[output] = inputs
+    return listed
 
 
 @dataclass

@@ -446,7 +446,9 @@ def made_from():
     """Results and the inputs they were made from, producers before consumers.
 
     Checked by set_aside_stale before Snakemake plans: an output whose inputs
-    have gone is moved aside, so it is rebuilt instead of reported up to date.
+    have gone is moved aside, so it is rebuilt instead of reported up to date
+    (inputs as its provenance records them where this config's are not all
+    there: cpd.store.lineage.made_from_as_recorded).
     """
     loss = CONFIG.distill.loss
     chain = {}
