@@ -154,6 +154,15 @@ def test_avg_row_per_episode_matches_the_tables_avg_row() -> None:
     assert {"Naive", "Naive_last"} <= set(settings_of({"Naive": runs}))
 
 
+def test_joints_sample_is_its_one_rows_mean_over_every_object() -> None:
+    rng = np.random.default_rng(2)
+    runs = [rng.normal(50, 20, (1, 5, 4)) for _ in range(3)]  # one row: every object seen
+    samples = settings_of({"Joint_kl": runs})["Joint_kl"]
+    assert samples.shape == (3, 4)
+    assert samples == pytest.approx(np.asarray([r[0].mean(axis=0) for r in runs]))
+    assert samples != pytest.approx(np.asarray([r[0, 0] for r in runs]))  # not the first object
+
+
 def test_markdown_states_verdicts_reasons_and_power() -> None:
     means = {**REGIMES[2]["wide"], **_replay(100, 170, 168, 170, 166)}
     evidence = _evidence(means)

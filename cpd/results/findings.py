@@ -349,7 +349,10 @@ def settings_of(
     """
     samples = {}
     for name, runs in episodes.items():
-        samples[name] = avg_row_samples(runs)
+        # Joint's one row has seen every object; the Avg row's "seen so far"
+        # would keep only the stream's first.
+        joint = name.startswith("Joint")
+        samples[name] = last_avg_samples(runs) if joint else avg_row_samples(runs)
         if name in ("Naive", "Cumulative"):
             samples[f"{name}_last"] = last_avg_samples(runs)
     return samples
