@@ -1,7 +1,8 @@
 """Which gait shape regrasps best? The workflow's own search over periods and harmonics.
 
 Runs ``cpd.experts.gait.search_gait`` (rule ``search_gait``'s code) with the
-config's physics and gait settings, changing only ``period`` and ``harmonics``,
+config's physics and gait settings, changing only ``period`` and ``harmonics``
+(and, for a budget curve, ``generations``, ``starts`` and ``popsize``),
 for each object and seed given. One row per search is appended to ``--out``:
 the chosen check's paper and upright scores on the search's 10 check starts, the
 generation it came from, the episodes spent and the CPU minutes. The gaits go
@@ -41,6 +42,7 @@ FIELDS = [
 
 
 def search(config: Config, name: str, period: int, harmonics: int, seed: int, out: Path) -> dict:
+    """One search; its per-generation curve and checks go to the gait's CSV beside ``out``."""
     gait_config = dataclasses.replace(config.gait, period=period, harmonics=harmonics)
     stem = out.with_suffix("") / f"{name}-T{period}-H{harmonics}-s{seed}"
     stem.parent.mkdir(parents=True, exist_ok=True)
@@ -73,9 +75,15 @@ def main() -> None:
     parser.add_argument("--periods", nargs="+", type=int, default=[20])
     parser.add_argument("--harmonics", nargs="+", type=int, default=[1])
     parser.add_argument("--seeds", nargs="+", type=int, default=[0])
+    parser.add_argument("--generations", type=int, help="default: the config's")
+    parser.add_argument("--starts", type=int, help="perturbed starts per candidate")
+    parser.add_argument("--popsize", type=int, help="default: the config's")
     parser.add_argument("--out", type=Path, required=True)
     args = parser.parse_args()
     config = Config.from_dict(load_config(args.config))
+    budget = {k: getattr(args, k) for k in ("generations", "starts", "popsize")}
+    gait = dataclasses.replace(config.gait, **{k: v for k, v in budget.items() if v is not None})
+    config = dataclasses.replace(config, gait=gait)
     for name in args.objects:
         for period in args.periods:
             for harmonics in args.harmonics:
