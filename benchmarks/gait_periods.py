@@ -18,6 +18,7 @@ import argparse
 import csv
 import dataclasses
 import json
+import logging
 import time
 from pathlib import Path
 
@@ -80,6 +81,8 @@ def main() -> None:
     parser.add_argument("--popsize", type=int, help="default: the config's")
     parser.add_argument("--out", type=Path, required=True)
     args = parser.parse_args()
+    # The search's per-generation lines (rate, ETA, checks) are its progress.
+    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(message)s")
     config = Config.from_dict(load_config(args.config))
     budget = {k: getattr(args, k) for k in ("generations", "starts", "popsize")}
     gait = dataclasses.replace(config.gait, **{k: v for k, v in budget.items() if v is not None})
