@@ -1,6 +1,6 @@
 # Issue 20's comparison of method classes at equal budgets, the gait class: the
 # default recipe (a period-40 gait found by CMA-ES, then a PPO residual) on cube
-# and cross, two seeds, with the residual trained to 100k steps instead of 40k
+# and cross, two seeds, with the residual trained to 200k steps instead of 40k
 # and evaluated every 10k steps on 5 episodes, at the default's physics (the
 # reference physics). Each job's log has one "eval at N steps" line per point;
 # benchmarks/teachers/grid.csv collects them:
@@ -11,6 +11,6 @@ objects: [cube, cross]
 expert_seeds: [0, 1]
 
 ppo:
-  total_timesteps: 100000
+  total_timesteps: 200000
   eval_every: 10000
   eval_episodes: 5

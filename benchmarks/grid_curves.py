@@ -1,0 +1,182 @@
+"""Method classes at equal budgets: the training curves of workflow expert jobs, with their cost.
+
+Issue 20's grid (``workflow/configs/grid_ppo.yaml``, ``grid_residual.yaml``)
+runs the workflow's own ``train_expert`` job per method, object and seed, with an
+evaluation every 10k steps on 5 episodes at the config's physics (the reference
+physics). This script joins each job's ``evaluations.csv`` (steps, mean return,
+mean score) with the wall clock of its log's ``eval at N steps`` lines (time
+since the attempt began, summed over earlier attempts of a resumed job) and
+the job's benchmark record (``cpu_time`` / ``s``), so each point gets the
+core-minutes spent to reach it: wall minutes x the job's CPU share (one
+torch thread, so at most one core). A gait recipe's search is a job of its own;
+its CPU minutes come from its benchmark record, or, where the search was
+restored from the content-addressed cache, from the tree named by
+``--search-logs`` that computed it. One row per evaluation goes to ``--out``;
+``--budgets`` prints a markdown table of the score at those steps.
+
+    python benchmarks/grid_curves.py ppo=results-grid_ppo:logs/grid_ppo \\
+        gait_residual=results-grid_residual:logs/grid_residual \\
+        --search-logs logs --out benchmarks/teachers/grid.csv --budgets 50000 100000 200000
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import re
+from dataclasses import asdict, dataclass, fields
+from datetime import datetime
+from pathlib import Path
+
+ATTEMPT = re.compile(r"^==== attempt started (\S+) ")
+EVAL = re.compile(r"^(\S+ \S+) INFO cpd\.experts\.train: eval at (\d+) steps")
+FRESH = " from step 0 to "
+"""An attempt that started training afresh (no checkpoint it could resume)."""
+RESTORED = "restored"
+STAMP = "%Y-%m-%d %H:%M:%S,%f"
+
+
+@dataclass(frozen=True)
+class Point:
+    """One evaluation of one expert job, with what it cost to get there."""
+
+    method: str
+    object: str
+    seed: int
+    steps: int
+    score: float
+    score_std: float
+    mean_return: float
+    wall_min: float
+    cpu_min: float
+    search_cpu_min: float
+
+
+def eval_wall_seconds(log_history: Path) -> dict[int, float]:
+    """Seconds of the job's attempts before each ``eval at N steps`` line, by N.
+
+    An attempt that trains from step 0 discards what earlier attempts spent
+    (their checkpoints were for other settings or code).
+    """
+    seconds: dict[int, float] = {}
+    spent = 0.0  # the earlier attempts' wall time
+    start = last = None
+    for line in log_history.read_text().splitlines():
+        if match := ATTEMPT.match(line):
+            if start is not None and last is not None:
+                spent += (last - start).total_seconds()
+            start = last = datetime.fromisoformat(match.group(1)).replace(tzinfo=None)
+            continue
+        stamp = line[:23]
+        try:
+            last = datetime.strptime(stamp, STAMP)
+        except ValueError:
+            continue
+        if FRESH in line:
+            spent, start, seconds = 0.0, last, {}
+        elif start is not None and (match := EVAL.match(line)):
+            seconds[int(match.group(2))] = spent + (last - start).total_seconds()
+    return seconds
+
+
+def benchmark(path: Path) -> tuple[float, float] | None:
+    """(wall seconds, CPU seconds) of a job's Snakemake benchmark record."""
+    if not path.is_file():
+        return None
+    with path.open() as handle:
+        row = next(csv.DictReader(handle, delimiter="\t"))
+    return float(row["s"]), float(row["cpu_time"])
+
+
+def search_cpu_minutes(logs: Path, search_logs: Path | None, job: str) -> float:
+    """CPU minutes of a gait search; 0 for a method without one."""
+    log = logs / "search_gait" / f"{job}.log"
+    if not log.is_file():
+        return 0.0
+    source = logs
+    if RESTORED in log.read_text() and search_logs is not None:
+        source = search_logs
+    record = benchmark(source / "benchmarks" / "search_gait" / f"{job}.tsv")
+    if record is None:
+        raise SystemExit(f"no benchmark record for the gait search {job} under {source}")
+    return record[1] / 60
+
+
+def points(method: str, results: Path, logs: Path, search_logs: Path | None) -> list[Point]:
+    """Every evaluation of every expert job of one method's results tree."""
+    rows: list[Point] = []
+    for evaluations in sorted(results.glob("experts/*/seed*/evaluations.csv")):
+        name, seed = evaluations.parent.parent.name, int(evaluations.parent.name[4:])
+        job = f"{name}/seed{seed}"
+        walls = eval_wall_seconds(logs / "train_expert" / f"{job}.log.history")
+        record = benchmark(logs / "benchmarks" / "train_expert" / f"{job}.tsv")
+        share = record[1] / record[0] if record else 1.0
+        search = search_cpu_minutes(logs, search_logs, job)
+        with evaluations.open() as handle:
+            for row in csv.DictReader(handle):
+                steps = int(row["steps"])
+                if steps not in walls and steps > 0:
+                    raise SystemExit(f"{job}: no 'eval at {steps} steps' line in its log")
+                wall = walls.get(steps, 0.0) / 60  # the gait's evaluation before any update
+                rows.append(
+                    Point(
+                        method,
+                        name,
+                        seed,
+                        steps,
+                        float(row["score"]),
+                        float(row["score_std"]),
+                        float(row["return"]),
+                        round(wall, 2),
+                        round(wall * share, 2),
+                        round(search, 2),
+                    )
+                )
+    return rows
+
+
+def table(rows: list[Point], budgets: list[int]) -> str:
+    """Markdown: per method, object and seed, the score at each budget (CPU minutes in all)."""
+    header = ["method", "object", "seed", *(f"{b // 1000}k" for b in budgets), "best so far"]
+    lines = ["| " + " | ".join(header) + " |", "|---|---|---:|" + "---:|" * (len(budgets) + 1)]
+    keys = dict.fromkeys((r.method, r.object, r.seed) for r in rows)
+    for key in keys:
+        curve = [r for r in rows if (r.method, r.object, r.seed) == key]
+        cells = [key[0], key[1], str(key[2])]
+        for budget in budgets:
+            at = [r for r in curve if r.steps == budget]
+            cells.append(
+                f"{at[0].score:.1f} ({at[0].cpu_min + at[0].search_cpu_min:.0f})" if at else "-"
+            )
+        best = max(curve, key=lambda r: r.mean_return)
+        cells.append(f"{best.score:.1f} at {best.steps // 1000}k")
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("trees", nargs="+", help="METHOD=RESULTS_DIR:LOGS_DIR")
+    parser.add_argument(
+        "--search-logs", type=Path, help="logs of the tree that computed a cached search"
+    )
+    parser.add_argument("--out", type=Path, required=True)
+    parser.add_argument("--budgets", type=int, nargs="*", default=[])
+    args = parser.parse_args()
+    rows: list[Point] = []
+    for tree in args.trees:
+        method, _, dirs = tree.partition("=")
+        results, _, logs = dirs.partition(":")
+        if not (method and results and logs):
+            parser.error(f"expected METHOD=RESULTS_DIR:LOGS_DIR, got {tree!r}")
+        rows += points(method, Path(results), Path(logs), args.search_logs)
+    with args.out.open("w", newline="") as handle:
+        writer = csv.DictWriter(handle, fieldnames=[f.name for f in fields(Point)])
+        writer.writeheader()
+        writer.writerows(asdict(r) for r in rows)
+    if args.budgets:
+        print(table(rows, args.budgets))
+
+
+if __name__ == "__main__":
+    main()
