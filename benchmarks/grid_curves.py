@@ -8,7 +8,10 @@ mean score) with the wall clock of its log's ``eval at N steps`` lines (time
 since the attempt began, summed over earlier attempts of a resumed job) and
 the job's benchmark record (``cpu_time`` / ``s``), so each point gets the
 core-minutes spent to reach it: wall minutes x the job's CPU share (one
-torch thread, so at most one core). A gait recipe's search is a job of its own;
+torch thread, so at most one core). Snakemake's record covers the last attempt
+only, so for a job resumed across attempts that ran beside more jobs than
+cores the earlier attempts' share is overstated: its core-minutes are an upper
+bound. A gait recipe's search is a job of its own;
 its CPU minutes come from its benchmark record, or, where the search was
 restored from the content-addressed cache, from the tree named by
 ``--search-logs`` that computed it. One row per evaluation goes to ``--out``;
