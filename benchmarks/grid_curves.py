@@ -13,13 +13,14 @@ only, so for a job resumed across attempts that ran beside more jobs than
 cores the earlier attempts' share is overstated: its core-minutes are an upper
 bound. A gait recipe's search is a job of its own;
 its CPU minutes come from its benchmark record, or, where the search was
-restored from the content-addressed cache, from the tree named by
-``--search-logs`` that computed it. One row per evaluation goes to ``--out``;
+restored from the content-addressed cache, from whichever tree named by
+``--search-logs`` computed it. One row per evaluation goes to ``--out``;
 ``--budgets`` prints a markdown table of the score at those steps.
 
     python benchmarks/grid_curves.py ppo=results-grid_ppo:logs/grid_ppo \\
         gait_residual=results-grid_residual:logs/grid_residual \\
-        --search-logs logs --out benchmarks/teachers/grid.csv --budgets 50000 100000 200000
+        --search-logs logs logs/seed1 --out benchmarks/teachers/grid.csv \\
+        --budgets 0 50000 100000 200000
 """
 
 from __future__ import annotations
@@ -91,21 +92,22 @@ def benchmark(path: Path) -> tuple[float, float] | None:
     return float(row["s"]), float(row["cpu_time"])
 
 
-def search_cpu_minutes(logs: Path, search_logs: Path | None, job: str) -> float:
-    """CPU minutes of a gait search; 0 for a method without one."""
-    log = logs / "search_gait" / f"{job}.log"
-    if not log.is_file():
-        return 0.0
-    source = logs
-    if RESTORED in log.read_text() and search_logs is not None:
-        source = search_logs
-    record = benchmark(source / "benchmarks" / "search_gait" / f"{job}.tsv")
-    if record is None:
-        raise SystemExit(f"no benchmark record for the gait search {job} under {source}")
-    return record[1] / 60
+def search_cpu_minutes(logs: Path, search_logs: list[Path], job: str) -> float:
+    """CPU minutes of a gait search (where it was computed); 0 for a method without one."""
+    for source in (logs, *search_logs):
+        log = source / "search_gait" / f"{job}.log"
+        if not log.is_file() or RESTORED in log.read_text():
+            continue
+        record = benchmark(source / "benchmarks" / "search_gait" / f"{job}.tsv")
+        if record is None:
+            raise SystemExit(f"no benchmark record for the gait search {job} under {source}")
+        return record[1] / 60
+    if (logs / "search_gait" / f"{job}.log").is_file():
+        raise SystemExit(f"the gait search {job} was restored; name its tree with --search-logs")
+    return 0.0
 
 
-def points(method: str, results: Path, logs: Path, search_logs: Path | None) -> list[Point]:
+def points(method: str, results: Path, logs: Path, search_logs: list[Path]) -> list[Point]:
     """Every evaluation of every expert job of one method's results tree."""
     rows: list[Point] = []
     for evaluations in sorted(results.glob("experts/*/seed*/evaluations.csv")):
@@ -161,7 +163,11 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("trees", nargs="+", help="METHOD=RESULTS_DIR:LOGS_DIR")
     parser.add_argument(
-        "--search-logs", type=Path, help="logs of the tree that computed a cached search"
+        "--search-logs",
+        type=Path,
+        nargs="*",
+        default=[],
+        help="logs of the trees that computed the cached searches",
     )
     parser.add_argument("--out", type=Path, required=True)
     parser.add_argument("--budgets", type=int, nargs="*", default=[])
