@@ -15,7 +15,12 @@ bound. A gait recipe's search is a job of its own;
 its CPU minutes come from its benchmark record, or, where the search was
 restored from the content-addressed cache, from whichever tree named by
 ``--search-logs`` computed it. One row per evaluation goes to ``--out``;
-``--budgets`` prints a markdown table of the score at those steps.
+``--budgets`` prints a markdown table of the score at those steps, the best
+evaluation's (the job's expert), and a least-squares line of score against
+log10(steps) from ``--fit-from`` steps on (100k: past the first rise): its
+slope in degrees per 10x steps and the steps where it reaches the goal, the
+paper's single-expert student (``cpd.results.paper.paper_expert_level``).
+One seed's line is an order of magnitude, not a budget to plan on.
 
     python benchmarks/grid_curves.py ppo=results-grid_ppo:logs/grid_ppo \\
         gait_residual=results-grid_residual:logs/grid_residual \\
@@ -31,6 +36,10 @@ import re
 from dataclasses import asdict, dataclass, fields
 from datetime import datetime
 from pathlib import Path
+
+import numpy as np
+
+from cpd.results.paper import load_paper, paper_expert_level
 
 ATTEMPT = re.compile(r"^==== attempt started (\S+) ")
 EVAL = re.compile(r"^(\S+ \S+) INFO cpd\.experts\.train: eval at (\d+) steps")
@@ -140,10 +149,21 @@ def points(method: str, results: Path, logs: Path, search_logs: list[Path]) -> l
     return rows
 
 
-def table(rows: list[Point], budgets: list[int]) -> str:
+def goal_line(curve: list[Point], goal: float, fit_from: int) -> tuple[float, float | None]:
+    """Slope (degrees per 10x steps) of score on log10(steps) from ``fit_from``; steps at goal."""
+    at = [r for r in curve if r.steps >= fit_from]
+    slope, intercept = np.polyfit(np.log10([r.steps for r in at]), [r.score for r in at], 1)
+    if slope <= 0:
+        return float(slope), None
+    return float(slope), float(10 ** ((goal - intercept) / slope))
+
+
+def table(rows: list[Point], budgets: list[int], fit_from: int) -> str:
     """Markdown: per method, object and seed, the score at each budget (CPU minutes in all)."""
-    header = ["method", "object", "seed", *(f"{b // 1000}k" for b in budgets), "best so far"]
-    lines = ["| " + " | ".join(header) + " |", "|---|---|---:|" + "---:|" * (len(budgets) + 1)]
+    goals = paper_expert_level(load_paper())
+    header = ["method", "object", "seed", *(f"{b // 1000}k" for b in budgets)]
+    header += ["expert (best evaluation)", "degrees per 10x steps", "steps at the goal"]
+    lines = ["| " + " | ".join(header) + " |", "|---|---|---:|" + "---:|" * (len(budgets) + 3)]
     keys = dict.fromkeys((r.method, r.object, r.seed) for r in rows)
     for key in keys:
         curve = [r for r in rows if (r.method, r.object, r.seed) == key]
@@ -154,7 +174,12 @@ def table(rows: list[Point], budgets: list[int]) -> str:
                 f"{at[0].score:.1f} ({at[0].cpu_min + at[0].search_cpu_min:.0f})" if at else "-"
             )
         best = max(curve, key=lambda r: r.mean_return)
-        cells.append(f"{best.score:.1f} at {best.steps // 1000}k")
+        slope, steps = goal_line(curve, goals[key[1]], fit_from)
+        cells += [
+            f"{best.score:.1f} at {best.steps // 1000}k",
+            f"{slope:.0f}",
+            f"{steps:.1e}" if steps is not None else "never",
+        ]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
@@ -171,6 +196,7 @@ def main() -> None:
     )
     parser.add_argument("--out", type=Path, required=True)
     parser.add_argument("--budgets", type=int, nargs="*", default=[])
+    parser.add_argument("--fit-from", type=int, default=100_000)
     args = parser.parse_args()
     rows: list[Point] = []
     for tree in args.trees:
@@ -184,7 +210,7 @@ def main() -> None:
         writer.writeheader()
         writer.writerows(asdict(r) for r in rows)
     if args.budgets:
-        print(table(rows, args.budgets))
+        print(table(rows, args.budgets, args.fit_from))
 
 
 if __name__ == "__main__":
