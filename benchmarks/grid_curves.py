@@ -14,7 +14,10 @@ cores the earlier attempts' share is overstated: its core-minutes are an upper
 bound. A gait recipe's search is a job of its own;
 its CPU minutes come from its benchmark record, or, where the search was
 restored from the content-addressed cache, from whichever tree named by
-``--search-logs`` computed it. One row per evaluation goes to ``--out``;
+``--search-logs`` computed it. A job still running or stopped has no
+``evaluations.csv`` or benchmark record yet: its points come from its log
+(``finished`` false, no score spread, core-minutes = wall minutes, an upper
+bound). One row per evaluation goes to ``--out``;
 ``--budgets`` prints a markdown table of the score at those steps, the best
 evaluation's (the job's expert), and a least-squares line of score against
 log10(steps) from ``--fit-from`` steps on (100k: past the first rise): its
@@ -42,7 +45,9 @@ import numpy as np
 from cpd.results.paper import load_paper, paper_expert_level
 
 ATTEMPT = re.compile(r"^==== attempt started (\S+) ")
-EVAL = re.compile(r"^(\S+ \S+) INFO cpd\.experts\.train: eval at (\d+) steps")
+EVAL = re.compile(
+    r"^(\S+ \S+) INFO cpd\.experts\.train: eval at (\d+) steps: return (\S+), score (\S+) deg"
+)
 FRESH = " from step 0 to "
 """An attempt that started training afresh (no checkpoint it could resume)."""
 RESTORED = "restored"
@@ -56,6 +61,7 @@ class Point:
     method: str
     object: str
     seed: int
+    finished: bool  # False: a job still running or stopped, its points from its log
     steps: int
     score: float
     score_std: float
@@ -65,13 +71,13 @@ class Point:
     search_cpu_min: float
 
 
-def eval_wall_seconds(log_history: Path) -> dict[int, float]:
-    """Seconds of the job's attempts before each ``eval at N steps`` line, by N.
+def logged_evaluations(log_history: Path) -> dict[int, tuple[float, float, float]]:
+    """(seconds into the job, mean return, mean score) of each ``eval at N steps`` line, by N.
 
     An attempt that trains from step 0 discards what earlier attempts spent
     (their checkpoints were for other settings or code).
     """
-    seconds: dict[int, float] = {}
+    evaluations: dict[int, tuple[float, float, float]] = {}
     spent = 0.0  # the earlier attempts' wall time
     start = last = None
     for line in log_history.read_text().splitlines():
@@ -86,10 +92,15 @@ def eval_wall_seconds(log_history: Path) -> dict[int, float]:
         except ValueError:
             continue
         if FRESH in line:
-            spent, start, seconds = 0.0, last, {}
+            spent, start, evaluations = 0.0, last, {}
         elif start is not None and (match := EVAL.match(line)):
-            seconds[int(match.group(2))] = spent + (last - start).total_seconds()
-    return seconds
+            seconds = spent + (last - start).total_seconds()
+            evaluations[int(match.group(2))] = (
+                seconds,
+                float(match.group(3)),
+                float(match.group(4)),
+            )
+    return evaluations
 
 
 def benchmark(path: Path) -> tuple[float, float] | None:
@@ -117,41 +128,55 @@ def search_cpu_minutes(logs: Path, search_logs: list[Path], job: str) -> float:
 
 
 def points(method: str, results: Path, logs: Path, search_logs: list[Path]) -> list[Point]:
-    """Every evaluation of every expert job of one method's results tree."""
+    """Every evaluation of every expert job of one method's trees, finished or not."""
     rows: list[Point] = []
-    for evaluations in sorted(results.glob("experts/*/seed*/evaluations.csv")):
-        name, seed = evaluations.parent.parent.name, int(evaluations.parent.name[4:])
+    for history in sorted(logs.glob("train_expert/*/seed*.log.history")):
+        name, seed = history.parent.name, int(history.name.split(".")[0][4:])
         job = f"{name}/seed{seed}"
-        walls = eval_wall_seconds(logs / "train_expert" / f"{job}.log.history")
+        logged = logged_evaluations(history)
+        evaluations = results / "experts" / job / "evaluations.csv"
+        finished = evaluations.is_file()
         record = benchmark(logs / "benchmarks" / "train_expert" / f"{job}.tsv")
-        share = record[1] / record[0] if record else 1.0
+        share = record[1] / record[0] if record and finished else 1.0
         search = search_cpu_minutes(logs, search_logs, job)
-        with evaluations.open() as handle:
-            for row in csv.DictReader(handle):
-                steps = int(row["steps"])
-                if steps not in walls and steps > 0:
-                    raise SystemExit(f"{job}: no 'eval at {steps} steps' line in its log")
-                wall = walls.get(steps, 0.0) / 60  # the gait's evaluation before any update
-                rows.append(
-                    Point(
-                        method,
-                        name,
-                        seed,
-                        steps,
-                        float(row["score"]),
-                        float(row["score_std"]),
-                        float(row["return"]),
-                        round(wall, 2),
-                        round(wall * share, 2),
-                        round(search, 2),
-                    )
+        if finished:
+            with evaluations.open() as handle:
+                table = [
+                    (int(r["steps"]), float(r["return"]), float(r["score"]), float(r["score_std"]))
+                    for r in csv.DictReader(handle)
+                ]
+        else:
+            table = [(n, ret, score, float("nan")) for n, (_, ret, score) in logged.items()]
+        for steps, mean_return, score, score_std in table:
+            if steps not in logged and steps > 0:
+                raise SystemExit(f"{job}: no 'eval at {steps} steps' line in its log")
+            wall = logged[steps][0] / 60 if steps in logged else 0.0  # step 0: the gait's
+            rows.append(
+                Point(
+                    method,
+                    name,
+                    seed,
+                    finished,
+                    steps,
+                    score,
+                    score_std,
+                    mean_return,
+                    round(wall, 2),
+                    round(wall * share, 2),
+                    round(search, 2),
                 )
+            )
     return rows
 
 
-def goal_line(curve: list[Point], goal: float, fit_from: int) -> tuple[float, float | None]:
-    """Slope (degrees per 10x steps) of score on log10(steps) from ``fit_from``; steps at goal."""
+def goal_line(curve: list[Point], goal: float, fit_from: int) -> tuple[float, float | None] | None:
+    """Slope (degrees per 10x steps) of score on log10(steps) from ``fit_from``; steps at goal.
+
+    None where fewer than two points are that far along.
+    """
     at = [r for r in curve if r.steps >= fit_from]
+    if len(at) < 2:
+        return None
     slope, intercept = np.polyfit(np.log10([r.steps for r in at]), [r.score for r in at], 1)
     if slope <= 0:
         return float(slope), None
@@ -167,19 +192,20 @@ def table(rows: list[Point], budgets: list[int], fit_from: int) -> str:
     keys = dict.fromkeys((r.method, r.object, r.seed) for r in rows)
     for key in keys:
         curve = [r for r in rows if (r.method, r.object, r.seed) == key]
-        cells = [key[0], key[1], str(key[2])]
+        cells = [key[0], key[1], str(key[2]) + ("" if curve[0].finished else " (unfinished)")]
         for budget in budgets:
             at = [r for r in curve if r.steps == budget]
             cells.append(
                 f"{at[0].score:.1f} ({at[0].cpu_min + at[0].search_cpu_min:.0f})" if at else "-"
             )
         best = max(curve, key=lambda r: r.mean_return)
-        slope, steps = goal_line(curve, goals[key[1]], fit_from)
-        cells += [
-            f"{best.score:.1f} at {best.steps // 1000}k",
-            f"{slope:.0f}",
-            f"{steps:.1e}" if steps is not None else "never",
-        ]
+        cells.append(f"{best.score:.1f} at {best.steps // 1000}k")
+        line = goal_line(curve, goals[key[1]], fit_from)
+        if line is None:
+            cells += ["-", "-"]
+        else:
+            slope, steps = line
+            cells += [f"{slope:.0f}", f"{steps:.1e}" if steps is not None else "never"]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
