@@ -8,7 +8,7 @@ time to reach it. Recipes that train at the reference physics keep the
 snapshot reset during training. ``train_cpu_s`` is the process CPU time spent
 training (evaluations excluded): with ``torch.set_num_threads(1)`` the
 core-seconds a budget cost, whatever else the machine ran. Off-policy recipes
-(``tqc``, ``sac-plain``) take one gradient step per environment step on
+(``tqc``, ``sac-plain``, ``crossq``) take one gradient step per environment step on
 rewards scaled to order 1 per step; ``clock*`` recipes are the config's PPO
 with a gait clock in the observation (``gait_periods`` of the env). Rows are
 appended to ``--out`` as they are measured, so a stopped run keeps what it
@@ -33,7 +33,7 @@ from typing import Any
 
 import gymnasium as gym
 import torch
-from sb3_contrib import TQC
+from sb3_contrib import TQC, CrossQ
 from stable_baselines3 import SAC
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback
@@ -61,7 +61,7 @@ class Recipe:
     reference_physics: bool = False  # train at the reference physics, not the config's
     sac: bool = False  # SAC (tanh-squashed Gaussian) instead of PPO; ``ppo`` is ignored
     gait_periods: tuple[int, ...] = ()  # the env's gait clock (periods in env steps)
-    # An off-policy learner instead of PPO ("tqc" or "sac"), built by ``new_off_policy``
+    # An off-policy learner instead of PPO ("tqc", "sac" or "crossq"), built by ``new_off_policy``
     # with these overrides; ``ppo`` is ignored but for gamma.
     off_policy: str | None = None
     off_policy_kwargs: dict[str, Any] = dataclasses.field(default_factory=dict)
@@ -94,6 +94,18 @@ RECIPES: dict[str, Recipe] = {
     # Learning rate 1e-4 (SB3's 3e-4 was fast, then unstable, in the issue's probe).
     "tqc": Recipe(reference_physics=True, off_policy="tqc", reward_scale=0.05),
     "sac-plain": Recipe(reference_physics=True, off_policy="sac", reward_scale=0.05),
+    # CrossQ as sb3-contrib ships it (learning rate 1e-3, a policy update every 3
+    # critic updates, batch renormalisation instead of target networks), its
+    # critics narrowed from 1024-1024 to 256-256 for this machine.
+    "crossq": Recipe(
+        reference_physics=True,
+        off_policy="crossq",
+        reward_scale=0.05,
+        off_policy_kwargs={
+            "learning_rate": 1e-3,
+            "policy_kwargs": {"net_arch": {"pi": [128, 128], "qf": [256, 256]}},
+        },
+    ),
 }
 
 # 128-128 networks and batches of 128: a gradient step of TQC costs 20 ms of one
@@ -133,17 +145,19 @@ def new_sac(env: DummyVecEnv, gamma: float, seed: int) -> SAC:
 
 def new_off_policy(
     env: DummyVecEnv, kind: str, gamma: float, seed: int, overrides: dict[str, Any]
-) -> TQC | SAC:
-    """TQC (2 critics of 25 quantiles, 2 dropped per critic) or SAC, 128-128, no gSDE."""
+) -> TQC | SAC | CrossQ:
+    """TQC (2 critics of 25 quantiles, 2 dropped per critic), SAC or CrossQ, 128-128, no gSDE."""
     kwargs = {**OFF_POLICY_DEFAULTS, **overrides}
     policy_kwargs: dict[str, Any] = {"net_arch": [128, 128]}
     if kind == "tqc":
         policy_kwargs |= {"n_critics": 2, "n_quantiles": 25}
         kwargs.setdefault("top_quantiles_to_drop_per_net", 2)
+    elif kind == "crossq":
+        del kwargs["tau"]  # no target networks to average
     elif kind != "sac":
         raise ValueError(f"unknown off-policy learner {kind!r}")
     policy_kwargs |= kwargs.pop("policy_kwargs", {})
-    cls = TQC if kind == "tqc" else SAC
+    cls = {"tqc": TQC, "sac": SAC, "crossq": CrossQ}[kind]
     return cls(
         "MlpPolicy",
         env,
