@@ -1,4 +1,4 @@
-"""Findings: three verdicts from two-level bootstrap intervals, on synthetic score sets."""
+"""Findings: the paper's claims read on synthetic score matrices with a known answer."""
 
 from __future__ import annotations
 
@@ -11,164 +11,160 @@ from cpd.results.findings import (
     NOT_REPRODUCED,
     REPRODUCED,
     Evidence,
-    avg_row_samples,
-    bootstrap,
+    avg_rows,
     check_findings,
-    findings_markdown,
-    power_markdown,
-    settings_of,
+    comparable_margin,
+    score_matrices,
+    setting_values,
 )
+from cpd.results.findings_report import findings_markdown
 
-EXPERTS_MEAN = 150.0
-CLAIMS = [
-    "Naive forgets catastrophically",
-    "Replay is close to Cumulative at M = 1000",
-    "Replay is close to Cumulative at M = 100",
-    "Everything degrades at M = 10 and ReplayEX collapses",
-    "KL and MSE are about equal and better than NLL (Table I)",
-    "Reward-prioritised replay (RP, RPR) is at least as good as balanced replay (BR)",
-]
+STREAM = ("cube", "rect", "bunny", "cross", "teddy")
+SIZES = (10, 100, 1000)
 REPLAY = ("ReplayBR", "ReplayRP", "ReplayRPR", "ReplayEX")
+TITLES = [
+    "Naive forgets",
+    "ReplayRP is comparable to Cumulative",
+    "ReplayBR is comparable to Cumulative with a large buffer",
+    "Every replay strategy deteriorates as M decreases",
+    "KL and MSE outperform NLL; KL is the highest (Table I)",
+    "ReplayRPR is best at M = 100, where it outperforms ReplayRP",
+]
 
 
-def _replay(m: int, br: float, rp: float, rpr: float, ex: float) -> dict[str, float]:
-    return dict(zip([f"{s}_M{m}" for s in REPLAY], (br, rp, rpr, ex), strict=True))
+def _matrix(avg_after: list[float]) -> np.ndarray:
+    """A score matrix whose Avg after experience i is ``avg_after[i]`` (every cell seen so
+    far equal to it; the unseen ones 0)."""
+    n = len(avg_after)
+    m = np.zeros((n, n))
+    for i, value in enumerate(avg_after):
+        m[i, : i + 1] = value
+    return m
 
 
-# Per finding: the settings' mean Avg rows (degrees) for each regime. "wide": the
-# paper's ordering by a wide margin; "hair": every margin 0; "reversed": against it.
-REGIMES = {
-    0: {
-        "wide": {"Naive_last": 21, "Cumulative_last": 139},
-        "hair": {"Naive_last": 69.5, "Cumulative_last": 139},
-        "reversed": {"Naive_last": 139, "Cumulative_last": 139},
-    },
-    1: {
-        "wide": {**_replay(1000, 170, 174, 168, 172), "Cumulative": 170},
-        "hair": {**_replay(1000, 153, 153, 153, 153), "Cumulative": 170},
-        "reversed": {**_replay(1000, 170, 174, 168, 100), "Cumulative": 170},
-    },
-    2: {
-        "wide": {**_replay(100, 170, 168, 170, 166), "Cumulative": 170},
-        "hair": {**_replay(100, 153, 153, 153, 153), "Cumulative": 170},
-        "reversed": {**_replay(100, 120, 168, 170, 166), "Cumulative": 170},
-    },
-    3: {
-        "wide": {
-            **_replay(10, 151, 153, 143, 81),
-            **_replay(100, 161, 168, 170, 156),
-            "Cumulative": 170,
+def _paper_like(**avg: float) -> dict[str, list[float]]:
+    """Each setting's Avg after each experience; a flat row of its Avg row by default."""
+    rows = {
+        "Naive": [242, 92, 62, 28, 21],
+        "Cumulative": [170] * 5,
+        **{
+            f"{s}_M{m}": [v] * 5
+            for (s, m), v in {
+                ("ReplayBR", 1000): 166,
+                ("ReplayRP", 1000): 170,
+                ("ReplayRPR", 1000): 160,
+                ("ReplayEX", 1000): 168,
+                ("ReplayBR", 100): 167,
+                ("ReplayRP", 100): 168,
+                ("ReplayRPR", 100): 180,
+                ("ReplayEX", 100): 156,
+                ("ReplayBR", 10): 151,
+                ("ReplayRP", 10): 162,
+                ("ReplayRPR", 10): 143,
+                ("ReplayEX", 10): 81,
+            }.items()
         },
-        "hair": {
-            **_replay(10, 102, 102, 102, 102),
-            **_replay(100, 102, 102, 102, 102),
-            "Cumulative": 170,
-        },
-        "reversed": {
-            **_replay(10, 170, 170, 170, 81),
-            **_replay(100, 161, 168, 170, 156),
-            "Cumulative": 170,
-        },
-    },
-    4: {
-        "wide": {"Joint_mse": 140, "Joint_nll": 105, "Joint_kl": 142},
-        "hair": {"Joint_mse": 140, "Joint_nll": 140, "Joint_kl": 140},
-        "reversed": {"Joint_mse": 100, "Joint_nll": 90, "Joint_kl": 160},
-    },
-    5: {
-        "wide": {"ReplayBR_M100": 150, "ReplayRP_M100": 170, "ReplayRPR_M100": 168},
-        "hair": {"ReplayBR_M100": 160, "ReplayRP_M100": 152, "ReplayRPR_M100": 150},
-        "reversed": {"ReplayBR_M100": 170, "ReplayRP_M100": 120, "ReplayRPR_M100": 125},
-    },
-}
+        **{f"Joint_{loss}": [v] for loss, v in (("mse", 140), ("nll", 105), ("kl", 152))},
+    }
+    rows.update({name: [v] * len(rows[name]) for name, v in avg.items()})
+    return rows
 
 
-def _evidence(means, runs=3, episodes=5, shared=4.0, own=4.0, **kwargs) -> Evidence:
-    """Per-episode samples whose mean is exactly ``means``: noise shared by every setting
-    (the common random numbers of shared episodes) plus each setting's own."""
-    rng = np.random.default_rng(7)
+def _evidence(rows, runs=4, noise=2.0, smoke=False, seed=7) -> Evidence:
+    """Runs scattered around each row; the scatter is centred, so means are exact."""
+    rng = np.random.default_rng(seed)
+    matrices = {}
+    for name, avg_after in rows.items():
+        if name.startswith("Joint"):
+            base = np.full((1, len(STREAM)), avg_after[0])
+        else:
+            base = _matrix(avg_after)
+        draw = rng.normal(0, noise, (runs, 1, 1))
+        matrices[name] = base + draw - draw.mean()
+    return Evidence(matrices, STREAM, SIZES, smoke=smoke, run_minutes={n: 6.0 for n in rows})
 
-    def noise(std: float) -> np.ndarray:
-        draw = rng.normal(0, std, (runs, episodes))
-        return draw - draw.mean()
 
-    common = noise(shared)
-    samples = {name: mean + common + noise(own) for name, mean in means.items()}
-    return Evidence(samples, EXPERTS_MEAN, runs, **kwargs)
+def test_the_paper_like_scores_reproduce_every_finding_and_carry_the_papers_words() -> None:
+    findings = check_findings(_evidence(_paper_like()))
+    assert [f.claim.title for f in findings] == TITLES
+    assert [f.verdict for f in findings] == [REPRODUCED] * 6, [f.reason for f in findings]
+    assert "averaged task score gradually decreases" in findings[0].claim.quote
 
 
-@pytest.mark.parametrize("finding", range(6))
 @pytest.mark.parametrize(
-    ("regime", "verdict"),
-    [("wide", REPRODUCED), ("hair", INCONCLUSIVE), ("reversed", NOT_REPRODUCED)],
+    ("index", "change", "verdict"),
+    [
+        (0, {"Naive": [100, 120, 80, 60, 40]}, NOT_REPRODUCED),  # rises after the rect
+        (1, {"ReplayRP_M10": 120}, NOT_REPRODUCED),  # 29% below Cumulative: beyond 10%
+        (1, {"ReplayRP_M10": 210}, NOT_REPRODUCED),  # far above is not comparable either
+        (2, {"ReplayBR_M100": 150}, NOT_REPRODUCED),  # 12% below: beyond BR's 5.3%
+        (3, {"ReplayEX_M10": 170}, NOT_REPRODUCED),
+        (4, {"Joint_kl": 130}, NOT_REPRODUCED),  # KL below MSE: "KL the highest" fails
+        (5, {"ReplayRPR_M100": 150}, NOT_REPRODUCED),
+    ],
 )
-def test_each_finding_is_decided_only_when_the_intervals_resolve_it(finding, regime, verdict):
-    own = 12.0 if regime == "hair" else 2.0
-    results = check_findings(_evidence(REGIMES[finding][regime], own=own))
-    assert results[finding].claim == CLAIMS[finding]
-    assert results[finding].verdict == verdict, results[finding]
+def test_a_result_against_the_papers_words_is_not_reproduced(index, change, verdict) -> None:
+    rows = _paper_like()
+    rows.update({k: v if isinstance(v, list) else [v] * len(rows[k]) for k, v in change.items()})
+    finding = check_findings(_evidence(rows))[index]
+    assert finding.verdict == verdict, finding.reason
 
 
-@pytest.mark.parametrize("finding", range(6))
-def test_one_run_or_the_smoke_scale_decides_nothing(finding: int) -> None:
-    wide = REGIMES[finding]["wide"]
-    one_run = check_findings(_evidence(wide, runs=1))[finding]
-    assert one_run.verdict == INCONCLUSIVE and "1 run(s)" in one_run.reason
-    smoke = check_findings(_evidence(wide, smoke=True))[finding]
-    assert smoke.verdict == INCONCLUSIVE and "plumbing only" in smoke.reason
+def test_noise_wider_than_the_margins_is_inconclusive_with_runs_that_would_decide() -> None:
+    evidence = _evidence(_paper_like(), runs=3, noise=15.0)
+    findings = check_findings(evidence)
+    assert findings[5].verdict == INCONCLUSIVE and "not resolved" in findings[5].reason
+    text = findings_markdown(findings, evidence, " (scale: default)")
+    assert "To decide it with 80% power" in text and "core-hours" in text
 
 
-def test_a_reference_that_barely_rotates_guards_the_finding() -> None:
-    means = {**_replay(100, 40, 40, 40, 40), "Cumulative": 40}  # below half of 150
-    result = check_findings(_evidence(means))[2]
-    assert result.verdict == INCONCLUSIVE and "below half the experts' mean" in result.reason
+def test_one_run_or_the_smoke_scale_decides_nothing() -> None:
+    for evidence, reason in (
+        (_evidence(_paper_like(), runs=1), "1 run(s)"),
+        (_evidence(_paper_like(), smoke=True), "plumbing only"),
+    ):
+        for finding in check_findings(evidence):
+            assert finding.verdict == INCONCLUSIVE and reason in finding.reason
 
 
-def test_all_four_replay_strategies_are_needed() -> None:
-    means = dict(REGIMES[2]["wide"])
-    del means["ReplayEX_M100"]
-    assert check_findings(_evidence(means))[2].verdict == NOT_MEASURED
+def test_a_missing_setting_is_not_measured() -> None:
+    rows = _paper_like()
+    del rows["ReplayRPR_M1000"]
+    findings = check_findings(_evidence(rows))
+    assert findings[5].verdict == NOT_MEASURED and "ReplayRPR_M1000" in findings[5].reason
+    assert findings[3].verdict == REPRODUCED  # needs only M = 10 and 100
 
 
-def test_two_level_bootstrap_widens_with_episode_noise_and_pairs_settings() -> None:
-    rng = np.random.default_rng(0)
-    quiet = {"a": 100 + rng.normal(0, 1, (3, 5))}
-    noisy = {"a": 100 + rng.normal(0, 30, (3, 5))}
-    _, low_q, high_q = bootstrap(quiet, lambda v: v["a"])
-    _, low_n, high_n = bootstrap(noisy, lambda v: v["a"])
-    assert high_n - low_n > 5 * (high_q - low_q)
-    shared = rng.normal(0, 30, (3, 5))
-    paired = {"a": 100 + shared, "b": 98 + shared}  # the same episodes: their noise cancels
-    estimate, low, high = bootstrap(paired, lambda v: v["a"] - v["b"])
-    assert estimate == pytest.approx(2) and low == pytest.approx(2) and high == pytest.approx(2)
+def test_the_alternative_reading_is_shown_beside_the_verdict() -> None:
+    findings = check_findings(_evidence(_paper_like(ReplayBR_M100=156), noise=0.5))
+    # 8.2% below Cumulative: outside BR's own 5.3% margin, inside RP's 10%.
+    assert findings[2].verdict == NOT_REPRODUCED
+    assert findings[2].alternative[0] == REPRODUCED
+    text = findings_markdown(findings, _evidence(_paper_like()))
+    assert "Alternative reading:" in text and "> ReplayBR, instead" in text
 
 
-def test_avg_row_per_episode_matches_the_tables_avg_row() -> None:
+def test_margins_come_from_the_papers_table() -> None:
+    assert comparable_margin("ReplayRP", (10, 100, 1000))[0] == pytest.approx(17 / 170)
+    margin, source = comparable_margin("ReplayBR", (100, 1000))
+    assert (
+        margin == pytest.approx(9 / 170) and "ReplayBR 161 vs Cumulative 170 at M = 100" in source
+    )
+
+
+def test_unequal_episode_counts_and_run_counts_are_clear_errors() -> None:
+    runs = [np.zeros((5, 5, 5)), np.zeros((5, 5, 5)), np.zeros((5, 5, 4))]
+    with pytest.raises(ValueError, match=r"Naive: .*run 0: 5, run 1: 5, run 2: 4"):
+        score_matrices({"Naive": runs})
+    with pytest.raises(ValueError, match="different numbers of runs"):
+        Evidence({"Naive": np.zeros((3, 5, 5)), "Cumulative": np.zeros((2, 5, 5))}, STREAM, SIZES)
+
+
+def test_setting_values_are_the_tables_numbers() -> None:
     rng = np.random.default_rng(1)
-    runs = [rng.normal(50, 20, (5, 5, 4)) for _ in range(3)]  # experiences x objects x episodes
-    samples = avg_row_samples(runs)
-    assert samples.shape == (3, 4)
-    means = [r.mean(axis=2) for r in runs]
+    episodes = [rng.normal(50, 20, (5, 5, 4)) for _ in range(3)]
+    matrices = score_matrices({"Naive": episodes, "Joint_kl": [e[:1] for e in episodes]})
+    means = [e.mean(axis=2) for e in episodes]
     table_avg = [np.mean([m[i, : i + 1].mean() for i in range(5)]) for m in means]
-    assert samples.mean(axis=1) == pytest.approx(table_avg)
-    assert {"Naive", "Naive_last"} <= set(settings_of({"Naive": runs}))
-
-
-def test_joints_sample_is_its_one_rows_mean_over_every_object() -> None:
-    rng = np.random.default_rng(2)
-    runs = [rng.normal(50, 20, (1, 5, 4)) for _ in range(3)]  # one row: every object seen
-    samples = settings_of({"Joint_kl": runs})["Joint_kl"]
-    assert samples.shape == (3, 4)
-    assert samples == pytest.approx(np.asarray([r[0].mean(axis=0) for r in runs]))
-    assert samples != pytest.approx(np.asarray([r[0, 0] for r in runs]))  # not the first object
-
-
-def test_markdown_states_verdicts_reasons_and_power() -> None:
-    means = {**REGIMES[2]["wide"], **_replay(100, 170, 168, 170, 166)}
-    evidence = _evidence(means)
-    text = findings_markdown(check_findings(evidence), " (scale: default)", "note")
-    assert text.startswith("# The paper's findings, checked (scale: default)")
-    assert "**reproduced** (every interval lies above 0)" in text and "**not measured**" in text
-    power = power_markdown(evidence.samples, 3, 5)
-    assert "| 5 |" in power and "| 10 |" in power
-    assert "not estimable" in power_markdown(_evidence(means, runs=1).samples, 1, 5)
+    assert avg_rows(matrices["Naive"]) == pytest.approx(table_avg)
+    assert setting_values(matrices, "Joint_kl") == pytest.approx([m[0].mean() for m in means])

@@ -49,24 +49,24 @@ def test_expert_ratio() -> None:
         tables.expert_ratio(S_RUN_1[-1], np.zeros(3))
 
 
-def test_summarize_runs() -> None:
-    values = [1.0, 2.0, 3.0, 4.0]
-    summary = tables.summarize_runs(values, n_resamples=1000, seed=5)
+def test_summarize_runs_gives_the_t_interval_over_runs() -> None:
+    summary = tables.summarize_runs([1.0, 2.0, 3.0, 4.0])
     assert summary.mean == pytest.approx(2.5)
     assert summary.std == pytest.approx(np.sqrt(5.0 / 3.0))
     assert summary.n_runs == 4
-    rng = np.random.default_rng(5)
-    means = np.asarray(values)[rng.integers(0, 4, size=(1000, 4))].mean(axis=1)
-    assert summary.ci_low == pytest.approx(np.quantile(means, 0.025))
-    assert summary.ci_high == pytest.approx(np.quantile(means, 0.975))
-    assert 1.0 <= summary.ci_low < 2.5 < summary.ci_high <= 4.0
-    assert tables.summarize_runs(values, seed=5) == summary
+    half = 3.182446305284263 * np.sqrt(5.0 / 3.0) / 2  # t(0.975, 3) x sd / sqrt(4)
+    assert (summary.ci_low, summary.ci_high) == pytest.approx((2.5 - half, 2.5 + half))
+
+
+def test_three_runs_no_longer_span_just_their_range() -> None:
+    summary = tables.summarize_runs([93.0, 105.0, 117.0])
+    assert summary.ci_low < 93.0 and summary.ci_high > 117.0
 
 
 def test_summarize_single_run() -> None:
     summary = tables.summarize_runs([42.0])
-    assert np.isnan(summary.std)
-    assert (summary.mean, summary.ci_low, summary.ci_high, summary.n_runs) == (42.0, 42.0, 42.0, 1)
+    assert np.isnan(summary.std) and np.isnan(summary.ci_low) and np.isnan(summary.ci_high)
+    assert (summary.mean, summary.n_runs) == (42.0, 1)
 
 
 def test_cpd_table(scores: dict[str, list[np.ndarray]]) -> None:
@@ -97,7 +97,8 @@ def test_cpd_table_long(scores: dict[str, list[np.ndarray]]) -> None:
     assert cell["mean"] == pytest.approx(105.0)
     assert cell["std"] == pytest.approx(np.std([90.0, 120.0], ddof=1))
     assert cell["n_runs"] == 2
-    assert 90.0 <= cell["ci_low"] <= cell["ci_high"] <= 120.0
+    half = 12.706204736174698 * cell["std"] / np.sqrt(2)  # t(0.975, 1): two runs say little
+    assert (cell["ci_low"], cell["ci_high"]) == pytest.approx((105.0 - half, 105.0 + half))
     avg = long[(long["strategy"] == "Cumulative") & (long["experience"] == "Avg")].iloc[0]
     assert avg["mean"] == pytest.approx(1190.0 / 9)
 

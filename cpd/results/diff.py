@@ -6,8 +6,9 @@ provenance every artifact carries (the union over a tree's records, so a
 setting shows as the set of values its jobs ran with), the cells from the
 ``tables/*.csv`` files. Where both trees hold the continual runs behind a
 Table III cell with the same runs and evaluation episodes, the difference gets
-a paired two-level bootstrap interval (runs, then episodes, as the findings'),
-so a user who changed one setting sees whether the runs can tell.
+the 95% t-interval of the paired run-level differences (the runs share seeds;
+cpd.results.stats, as every table and finding), so a user who changed one
+setting sees whether the runs can tell.
 """
 
 from __future__ import annotations
@@ -24,7 +25,8 @@ import numpy as np
 import pandas as pd
 
 from cpd.distill.scores import read_episode_scores
-from cpd.results.findings import avg_row_samples, bootstrap
+from cpd.results import stats
+from cpd.results.findings import avg_rows, score_matrices
 
 #: A table file's cells are keyed by its non-numeric columns; these hold values.
 VALUE_COLUMNS = {"mean", "std", "ci_low", "ci_high", "n_runs", "ratio", "paper", "ours"}
@@ -180,16 +182,16 @@ def _paired_interval(
     (experiences, a), (_, b) = (_run_samples(tree.runs, strategy, memory, loss) for tree in trees)
     if not a or np.shape(a) != np.shape(b):
         return None  # not the same runs and episodes: no paired comparison
-    samples = (a, b)
+    matrices = [score_matrices({"runs": s})["runs"] for s in (a, b)]
     if experience == "Avg":
-        values = [avg_row_samples(s) for s in samples]
+        values = [avg_rows(m) for m in matrices]
     elif experience in experiences:
         row = experiences.index(experience)
-        values = [np.array([run[row, : row + 1].mean(axis=0) for run in s]) for s in samples]
+        values = [m[:, row, : row + 1].mean(axis=-1) for m in matrices]
     else:
         return None
-    _, low, high = bootstrap({"a": values[0], "b": values[1]}, lambda m: m["b"] - m["a"])
-    return low, high
+    result = stats.interval(values[1] - values[0])
+    return (result.low, result.high) if np.isfinite(result.low) else None
 
 
 @dataclass(frozen=True)

@@ -5,7 +5,7 @@ per row keyed by (table, key, memory_size, experience, object), in the stream's
 names. The paper gives no expert score in its text; an expert's paper level is
 the student distilled from it alone (Table II, Naive, the diagonal), since a
 student is seldom better than its teacher. :func:`our_cells` reads the same cells from
-the workflow's long tables (mean over runs and 95% bootstrap interval), and
+the workflow's long tables (mean over runs and its 95% t-interval over runs), and
 :func:`compare` joins the two with the ratio ours / paper.
 """
 
@@ -194,5 +194,5 @@ def comparison_markdown(comparison: pd.DataFrame, title_note: str = "", cpd_note
                 lines += [cpd_note, ""]
             sections.append("\n".join([*lines, *_grid(part, rows, column)]))
     title = f"# Our results beside the paper's{title_note}"
-    header = "Each cell: ours [95% interval over runs and episodes] / the paper's, in degrees."
+    header = "Each cell: ours [95% t-interval over runs] / the paper's, in degrees."
     return title + "\n\n" + header + "\n\n" + "\n\n".join(sections) + "\n"

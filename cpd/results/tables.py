@@ -3,8 +3,8 @@
 A score matrix ``S`` has shape (n_experiences, n_objects): ``S[i, j]`` is the
 task score in degrees of the student after experience ``i`` on object ``j`` of
 the stream (stream order). One matrix per independent run; tables report the
-mean over runs, long-format tables also std, a 95% bootstrap interval and the
-number of runs.
+mean over runs, long-format tables also std, the 95% t-interval over runs
+(cpd.results.stats) and the number of runs.
 """
 
 from __future__ import annotations
@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
+from cpd.results import stats
 from cpd.store.provenance import atomic_path
 
 STRATEGIES = ("Naive", "ReplayBR", "ReplayRP", "ReplayRPR", "ReplayEX", "Cumulative")
@@ -32,7 +33,7 @@ STAT_COLUMNS = ("mean", "std", "ci_low", "ci_high", "n_runs")
 @dataclass(frozen=True)
 class RunSummary:
     """One quantity over independent runs: mean, sample std (ddof 1; NaN for one
-    run) and a percentile bootstrap interval of the mean, in the quantity's units."""
+    run) and the 95% t-interval of the mean over runs, in the quantity's units."""
 
     mean: float
     std: float
@@ -79,27 +80,11 @@ def expert_ratio(scores: np.ndarray, expert_scores: np.ndarray) -> np.ndarray:
     return np.asarray(scores, dtype=np.float64) / expert
 
 
-def summarize_runs(
-    values: Sequence[float] | np.ndarray,
-    *,
-    n_resamples: int = 1000,
-    confidence: float = 0.95,
-    seed: int = 0,
-) -> RunSummary:
-    """Mean, std and percentile bootstrap interval of the mean over runs.
-
-    The bootstrap draws ``n_resamples`` resamples of the runs with replacement
-    from ``numpy.random.default_rng(seed)``, so equal inputs give equal intervals.
-    """
-    runs = np.asarray(values, dtype=np.float64).reshape(-1)
-    if runs.size == 0:
-        raise ValueError("summarize_runs needs at least one run")
-    std = float(runs.std(ddof=1)) if runs.size > 1 else float("nan")
-    rng = np.random.default_rng(seed)
-    means = runs[rng.integers(0, runs.size, size=(n_resamples, runs.size))].mean(axis=1)
-    alpha = 1.0 - confidence
-    ci_low, ci_high = np.quantile(means, [alpha / 2, 1 - alpha / 2])
-    return RunSummary(float(runs.mean()), std, float(ci_low), float(ci_high), int(runs.size))
+def summarize_runs(values: Sequence[float] | np.ndarray) -> RunSummary:
+    """Mean, std and the 95% t-interval of the mean over runs (cpd.results.stats):
+    NaN bounds and std for a single run, which gives no spread."""
+    summary = stats.interval(values)
+    return RunSummary(summary.estimate, summary.std, summary.low, summary.high, summary.n_runs)
 
 
 def cpd_table_long(

@@ -7,6 +7,7 @@ from types import SimpleNamespace
 
 from cpd.config import Config, misplaced_target, scale_name
 from cpd.distill.run import relevant_distill_settings
+from cpd.plan import shipped_minutes
 from cpd.store.codehash import rule_code
 from cpd.store.provenance import canonical, set_aside_stale
 
@@ -399,6 +400,25 @@ def episode_settings():
     for loss in CONFIG.losses:
         settings[f"Joint_{loss}"] = score_runs("Joint", loss=loss, kind="episodes")
     return settings
+
+
+def distill_rule(setting):
+    """The rule that makes one run of a compared setting."""
+    if setting.startswith("Joint"):
+        return "distill_joint"
+    return "distill_replay" if setting.startswith("Replay") else "distill_baseline"
+
+
+def run_minutes():
+    """Core-minutes of one run of each compared setting, from the shipped figures of this
+    scale (cpd/data/job_minutes.csv), so the findings' price of more runs is the same on
+    every machine; settings of a scale without figures are left out."""
+    shipped = shipped_minutes(SCALE)
+    return {
+        name: shipped[distill_rule(name)][0]
+        for name in episode_settings()
+        if distill_rule(name) in shipped
+    }
 
 
 def paper_comparison_inputs():

@@ -183,6 +183,7 @@ rule paper_comparison:
         memory_sizes=list(CONFIG.memory_sizes),
         stream=list(CONFIG.objects),
         settings=list(episode_settings()),
+        run_minutes=run_minutes(),
         runs=CONFIG.runs,
         episodes=CONFIG.eval.episodes,
         demo_episodes=CONFIG.demos.episodes,

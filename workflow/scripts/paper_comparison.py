@@ -1,18 +1,11 @@
 """Every cell we produce beside the paper's, and the paper's findings checked;
 see cpd.results.paper and cpd.results.findings."""
 
-import numpy as np
-
 from cpd.distill.scores import read_episode_scores
 from cpd.experts.scores import read_expert_scores
 from cpd.results.figures import plot_ours_vs_paper
-from cpd.results.findings import (
-    Evidence,
-    check_findings,
-    findings_markdown,
-    power_markdown,
-    settings_of,
-)
+from cpd.results.findings import Evidence, check_findings, score_matrices
+from cpd.results.findings_report import findings_markdown
 from cpd.results.html import write_html
 from cpd.results.paper import compare, comparison_markdown, load_paper, memory_note, our_cells
 from cpd.results.tables import write_csv
@@ -50,20 +43,22 @@ episodes = {
     for name in params.settings
 }
 evidence = Evidence(
-    settings_of(episodes),
-    experts_mean=float(np.mean(list(experts.values()))),
-    n_runs=params.runs,
+    score_matrices(episodes),
+    stream=tuple(stream),
+    memory_sizes=tuple(params.memory_sizes),
     smoke=params.scale == "smoke",
+    run_minutes=params.run_minutes,
 )
 note = (
-    f"Stream {', '.join(stream)}. {memory} Ours: mean over {n_runs} x "
-    f"{n_episodes} of evaluation; intervals are 95% two-level bootstrap "
-    "intervals (runs, then episodes within runs, resampled; settings paired by run and "
-    "episode, which share seeds and starts). Table I is built from Joint training (one "
-    "experience with every demonstration), see docs/design.md."
+    f"Stream {', '.join(stream)}. {memory} Ours: mean over {n_runs}, each scored on the same "
+    f"{n_episodes} evaluation starts; every interval is the 95% t-interval over runs "
+    "(R - 1 degrees of freedom) of a run-level value, and settings are paired by run (runs "
+    "share their seeds). Verdicts: reproduced when every component's interval lies above 0; "
+    "not reproduced when one lies below 0 after Holm's correction over the finding's "
+    'components; inconclusive otherwise (docs/design.md, "Intervals and verdicts"). '
+    "Table I is built from Joint training (one experience with every demonstration)."
 )
-text = findings_markdown(check_findings(evidence), scale, note)
-text += "\n" + power_markdown(evidence.samples, params.runs, params.episodes) + "\n"
+text = findings_markdown(check_findings(evidence), evidence, scale, note)
 with atomic_path(snakemake.output.findings) as tmp:
     tmp.write_text(text, encoding="utf-8")
 write_html(snakemake.output.markdown, snakemake.output.html, f"Against the paper{scale}")
