@@ -8,7 +8,7 @@ from snakemake.logging import logger
 from snakemake.utils import min_version
 
 from cpd.cluster import announce_run, check_partition_limits
-from cpd.config import ConfigError, check_config_files, validate_config
+from cpd.config import ConfigError, check_config_files, is_dry_run, validate_config
 from cpd.store.lineage import made_from_as_recorded
 
 min_version("9.0")
@@ -53,10 +53,20 @@ include: "workflow/rules/manifest.smk"
 
 
 # Only the planning Snakemake: a cluster job's own Snakemake would see the
-# outputs of jobs still running as gone.
+# outputs of jobs still running as gone. A dry run (and `cpd plan`) changes
+# nothing: it says what a real run would set aside.
 if workflow.is_main_process:
-    for stale in set_aside_stale(made_from_as_recorded(made_from())):
-        logger.warning(f"{stale}: made from inputs that are gone; moved to {stale}.stale to rebuild it")
+    if is_dry_run(sys.argv[1:]):
+        for stale in stale_outputs(made_from_as_recorded(made_from())):
+            logger.warning(
+                f"{stale}: made from inputs that are gone; a real run would move it to "
+                f"{stale}.stale and rebuild it (this dry run changed nothing)"
+            )
+    else:
+        for stale in set_aside_stale(made_from_as_recorded(made_from())):
+            logger.warning(
+                f"{stale}: made from inputs that are gone; moved to {stale}.stale to rebuild it"
+            )
 
 
 rule all:

@@ -150,6 +150,15 @@ def scale_name(results_dir: str) -> str:
     return "default" if name == "results" else name.removeprefix("results-")
 
 
+def is_dry_run(arguments: Sequence[str]) -> bool:
+    """Whether this Snakemake command line is a dry run (``-n``, ``--dry-run``, ``-np``, ...),
+    read with Snakemake's own parser: the Snakefile is parsed before Snakemake says."""
+    from snakemake.cli import get_argument_parser
+
+    known, _ = get_argument_parser().parse_known_args(list(arguments))
+    return bool(known.dryrun)
+
+
 def misplaced_target(
     arguments: Iterable[str], results_dir: str, configfiles: Sequence[str]
 ) -> str | None:

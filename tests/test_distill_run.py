@@ -20,11 +20,11 @@ from cpd.distill import make_student, save_student
 from cpd.distill.run import (
     RunSeeds,
     distill_config_for,
-    relevant_distill_settings,
     run_stream,
     student_after_name,
 )
 from cpd.distill.scores import ScoreMatrix, read_scores, read_stream_scores, write_scores
+from cpd.distill.settings import relevant_distill_settings
 from cpd.experts.scores import evaluate_expert, read_expert_score, write_expert_scores
 from cpd.seeds import expert_evaluation_seed
 from cpd.sim.evaluate import make_env

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import re
+import shutil
 import subprocess
 import sys
 import time
@@ -115,7 +116,8 @@ def test_smoke_builds_every_result_with_provenance(smoke_tree: Path) -> None:
     comparison = (results / "tables" / "paper_comparison.md").read_text()
     assert "| Expert, reference physics |" in comparison
     assert "## Table III" in comparison
-    assert "Naive forgets catastrophically" in (results / "findings.md").read_text()
+    findings = (results / "findings.md").read_text()
+    assert "## 1. Naive forgets: **inconclusive** (smoke scale" in findings
     for page in (results / "tables").glob("*.md"):  # every table page names its scale
         assert "(scale: smoke" in page.read_text().splitlines()[0], page.name
 
@@ -217,3 +219,56 @@ def test_targets_outside_the_config_are_refused(workflow_copy: Path, target: str
     assert result.returncode != 0
     assert message in result.stdout
     assert "Job stats" not in result.stdout
+
+
+def _snapshot(directory: Path) -> dict[str, tuple[int, int]]:
+    """Every file outside Snakemake's own metadata, with its size and modification time."""
+    return {
+        str(p.relative_to(directory)): (p.stat().st_size, p.stat().st_mtime_ns)
+        for p in directory.rglob("*")
+        if p.is_file() and ".snakemake" not in p.parts
+    }
+
+
+@pytest.mark.slow
+def test_a_dry_run_and_cpd_plan_change_nothing_but_say_what_is_stale(
+    smoke_tree: Path, tmp_path: Path
+) -> None:
+    tree = tmp_path / "tree"
+    shutil.copytree(smoke_tree, tree, symlinks=True)
+    (tree / SMOKE_RESULTS / "experts/cube/selected_model.zip").unlink()
+    before = _snapshot(tree)
+    result = snakemake(tree, "-n", TABLE, "--configfile", SMOKE)
+    assert result.returncode == 0, result.stdout[-3000:]
+    assert f"{TABLE}: made from inputs that are gone; a real run would move it to" in result.stdout
+    assert "this dry run changed nothing" in result.stdout
+    cpd = str(Path(sys.executable).with_name("cpd"))
+    plan = subprocess.run(
+        [cpd, "plan", "-j2", TABLE, "--configfile", SMOKE],
+        cwd=tree,
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert plan.returncode == 0, plan.stderr
+    assert _snapshot(tree) == before
+    assert not list(tree.rglob("*.stale"))
+
+
+def test_parsing_the_workflow_imports_nothing_heavy() -> None:
+    """Every dry run and cluster job parses the rule files: their imports stay light."""
+    files = [REPO / "Snakefile", *sorted((REPO / "workflow/rules").glob("*.smk"))]
+    imports = sorted(
+        {
+            line
+            for path in files
+            for line in path.read_text().splitlines()
+            if re.match(r"^(from \S+ import .+|import \S+)$", line)
+        }
+    )
+    heavy = ("torch", "stable_baselines3", "gymnasium", "h5py", "matplotlib", "pybullet")
+    code = "\n".join([*imports, "import sys", f"print([m for m in {heavy!r} if m in sys.modules])"])
+    result = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=REPO
+    )
+    assert len(imports) > 5 and result.stdout.strip() == "[]", (imports, result.stdout)

@@ -41,6 +41,11 @@ from cpd.distill.scores import (
     write_episode_scores,
     write_scores,
 )
+from cpd.distill.settings import (
+    MEMORYLESS_STRATEGIES,
+    PRIORITISED_STRATEGIES,
+    relevant_distill_settings,
+)
 from cpd.distill.strategies import memory_episodes
 from cpd.seeds import (
     STRATEGY_STREAM,
@@ -58,12 +63,6 @@ from cpd.store.provenance import atomic_path, make_provenance, sha256_file, writ
 from cpd.store.rows import write_rows
 
 logger = logging.getLogger(__name__)
-
-MEMORYLESS_STRATEGIES = ("Naive", "Cumulative", "Joint")
-"""Strategies that keep no replay memory, so do not depend on the memory size M."""
-
-PRIORITISED_STRATEGIES = ("ReplayRP", "ReplayRPR")
-"""Strategies that rank episodes by ``distill.priority``; the others ignore it."""
 
 UNUSED_PRIORITY = "return"
 """``DistillConfig.priority`` given to strategies that ignore it."""
@@ -189,17 +188,6 @@ def _demo_episodes(
             f" the memory size is a share of one: {counts}"
         )
     return next(iter(counts.values()))
-
-
-def relevant_distill_settings(strategy: str, section: Mapping[str, Any]) -> dict[str, Any]:
-    """The keys of the ``distill`` config section that a run of ``strategy`` depends on.
-
-    ``loss`` is dropped (a run's loss is chosen per run; the section's is the default of the
-    tables) and so is ``priority`` except for ``PRIORITISED_STRATEGIES``. Passed as rule
-    params, this reruns exactly the runs a change affects.
-    """
-    dropped = {"loss"} if strategy in PRIORITISED_STRATEGIES else {"loss", "priority"}
-    return {key: value for key, value in section.items() if key not in dropped}
 
 
 def distill_config_for(strategy: str, loss: str, settings: Mapping[str, Any]) -> DistillConfig:

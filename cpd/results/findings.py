@@ -261,7 +261,8 @@ def claims(stream: Sequence[str], memory_sizes: Sequence[int]) -> tuple[Claim, .
     naive_after = ", ".join(f"{v:.0f}" for v in PAPER_NAIVE_AFTER)
 
     def paper_row(*names: str) -> str:
-        return ", ".join(f"{n.replace('Replay', '')} {PAPER[n]:.0f}" for n in names)
+        shown = (n.replace("Replay", "").replace("_M", " M").replace("Joint_", "") for n in names)
+        return ", ".join(f"{s} {PAPER[n]:.0f}" for s, n in zip(shown, names, strict=True))
 
     return (
         Claim(
@@ -349,7 +350,7 @@ def claims(stream: Sequence[str], memory_sizes: Sequence[int]) -> tuple[Claim, .
             "KL and MSE outperform NLL; KL is the highest (Table I)",
             "Training with the KL and MSE learning criteria outperforms training with the NLL "
             "criterion. Specifically, the KL achieves the highest performance.",
-            paper_row("Joint_kl", "Joint_mse", "Joint_nll").replace("Joint_", ""),
+            paper_row("Joint_kl", "Joint_mse", "Joint_nll").upper(),
             lambda sizes: ("Joint_kl", "Joint_mse", "Joint_nll"),
             Reading(
                 "Joint training's Avg: KL - NLL > 0, MSE - NLL > 0 and KL - MSE > 0",

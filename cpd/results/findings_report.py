@@ -22,7 +22,8 @@ def _section(number: int, finding: Finding, evidence: Evidence) -> list[str]:
         f"- Criterion: {claim.reading.criterion}.",
     ]
     if finding.ours:
-        lines.append(f"- Ours ({evidence.n_runs} runs, Avg rows): {finding.ours}.")
+        runs = f"{evidence.n_runs} run" + ("s" if evidence.n_runs != 1 else "")
+        lines.append(f"- Ours ({runs}, Avg rows): {finding.ours}.")
     if finding.components:
         shown = "; ".join(c.shown() for c in finding.components)
         lines.append(f"- Components (mean [{LEVEL:.0%} t-interval over runs]): {shown}.")

@@ -18,7 +18,7 @@ import json
 import platform
 import re
 from collections.abc import Iterable, Mapping
-from functools import cache
+from functools import cache, lru_cache
 from importlib import metadata
 from pathlib import Path
 from typing import Any
@@ -53,13 +53,20 @@ def _module_file(module: str, root: Path) -> Path | None:
     return None
 
 
-def _imported_modules(path: Path, root: Path) -> set[str]:
+def _imported_modules(path: Path, root: Path) -> frozenset[str]:
     """The ``cpd`` modules one file imports, anywhere in it (lazy imports included).
 
     ``from cpd.x import y`` names ``cpd.x`` and, where ``y`` is a submodule,
     ``cpd.x.y``; strings such as ``"cpd.sim.env:InHandRotationEnv"`` (Gymnasium
-    entry points) count as imports too.
+    entry points) count as imports too. Parsed once per file version: every rule's
+    closure walks the same modules while Snakemake parses the workflow.
     """
+    stat = path.stat()
+    return _parsed_imports(path, root, stat.st_mtime_ns, stat.st_size)
+
+
+@lru_cache(maxsize=1024)
+def _parsed_imports(path: Path, root: Path, _mtime_ns: int, _size: int) -> frozenset[str]:
     tree = ast.parse(path.read_bytes(), filename=str(path))
     package = (
         ".".join((PACKAGE, *path.parent.relative_to(root).parts))
@@ -84,7 +91,7 @@ def _imported_modules(path: Path, root: Path) -> set[str]:
             and (match := _ENTRY_POINT.match(node.value))
         ):
             found.add(match.group(1))
-    return {name for name in found if name == PACKAGE or name.startswith(f"{PACKAGE}.")}
+    return frozenset(name for name in found if name == PACKAGE or name.startswith(f"{PACKAGE}."))
 
 
 def import_closure(script: Path, root: Path = PACKAGE_ROOT) -> list[Path]:

@@ -301,6 +301,21 @@ def _log_uncaught(kind: type[BaseException], error: BaseException, trace: Any) -
     sys.__excepthook__(kind, error, trace)
 
 
+def stale_outputs(made_from: Mapping[str, Iterable[str]]) -> list[str]:
+    """Each existing output whose inputs are not all there (what :func:`set_aside_stale`
+    moves), without touching anything: what a dry run reports."""
+    missing: set[str] = set()
+    stale = []
+    for output, inputs in made_from.items():
+        # In stream order: an output set aside makes the ones made from it stale too.
+        if os.path.exists(output) and any(
+            path in missing or not os.path.exists(path) for path in inputs
+        ):
+            stale.append(output)
+            missing.add(output)
+    return stale
+
+
 def set_aside_stale(made_from: Mapping[str, Iterable[str]]) -> list[str]:
     """Move aside each existing output whose inputs are not all there; return what moved.
 
@@ -311,9 +326,7 @@ def set_aside_stale(made_from: Mapping[str, Iterable[str]]) -> list[str]:
     maps outputs to inputs in stream order (runs before the tables that read
     them), so a chain is set aside in one pass.
     """
-    moved = []
-    for output, inputs in made_from.items():
-        if os.path.exists(output) and not all(os.path.exists(path) for path in inputs):
-            os.replace(output, output + ".stale")
-            moved.append(output)
+    moved = stale_outputs(made_from)
+    for output in moved:
+        os.replace(output, output + ".stale")
     return moved

@@ -6,10 +6,10 @@ from pathlib import Path
 from types import SimpleNamespace
 
 from cpd.config import Config, misplaced_target, scale_name
-from cpd.distill.run import relevant_distill_settings
+from cpd.distill.settings import relevant_distill_settings
 from cpd.plan import shipped_minutes
 from cpd.store.codehash import rule_code
-from cpd.store.provenance import canonical, set_aside_stale
+from cpd.store.provenance import canonical, set_aside_stale, stale_outputs
 
 
 # Cross-field checks the schema cannot express (e.g. PPO budgets in whole

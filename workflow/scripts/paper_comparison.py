@@ -51,7 +51,7 @@ evidence = Evidence(
 )
 note = (
     f"Stream {', '.join(stream)}. {memory} Ours: mean over {n_runs}, each scored on the same "
-    f"{n_episodes} evaluation starts; every interval is the 95% t-interval over runs "
+    f"evaluation starts ({n_episodes} per object); every interval is the 95% t-interval over runs "
     "(R - 1 degrees of freedom) of a run-level value, and settings are paired by run (runs "
     "share their seeds). Verdicts: reproduced when every component's interval lies above 0; "
     "not reproduced when one lies below 0 after Holm's correction over the finding's "
