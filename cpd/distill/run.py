@@ -47,6 +47,7 @@ from cpd.distill.settings import (
     relevant_distill_settings,
 )
 from cpd.distill.strategies import memory_episodes
+from cpd.distill.student import DeterministicActor
 from cpd.seeds import (
     STRATEGY_STREAM,
     STUDENT_STREAM,
@@ -317,6 +318,7 @@ def run_stream(
     observation_space, action_space = _spaces(objects[0], physics_cfg)
     _check_shapes(experiences, demo_paths, observation_space, action_space)
     student = make_student(observation_space, action_space, seeds.student)
+    actor = DeterministicActor(student)  # PPO.predict's actions, without its overhead
 
     label = f"{strategy}{'' if memory_size is None else f' M{memory_size}'} {loss} run {run}"
     progress = _Progress(label, len(stream), distill_cfg.epochs)
@@ -353,7 +355,7 @@ def run_stream(
         continual_strategy.update(experience)
         _save_model(student, files.students_after[i])
         row = evaluate_on_objects(
-            student, objects, physics_cfg, eval_cfg.episodes, seeds.evaluation[i]
+            actor, objects, physics_cfg, eval_cfg.episodes, seeds.evaluation[i]
         )
         scores[i] = [row[name].mean_score for name in objects]
         episodes[i] = [row[name].scores for name in objects]

@@ -80,6 +80,32 @@ def policy_gaussian(
     return mean, policy.log_std.expand_as(mean)
 
 
+class DeterministicActor:
+    """A PPO policy's deterministic action, its Gaussian's mean clipped to the action space:
+    the operations of ``PPO.predict(obs, deterministic=True)`` on one observation, so the
+    same actions bit for bit, without its per-call checks and conversions (0.86 ms a call,
+    a tenth of an evaluation step; ``benchmarks/continual_profile.py``)."""
+
+    def __init__(self, model: PPO) -> None:
+        self.policy = model.policy
+        space = self.policy.action_space
+        self._shape, self._low, self._high = space.shape, space.low, space.high
+
+    def predict(
+        self,
+        observation: np.ndarray,
+        state: Any = None,
+        episode_start: Any = None,
+        deterministic: bool = True,
+    ) -> tuple[np.ndarray, None]:
+        if not deterministic:
+            raise ValueError("DeterministicActor gives the deterministic action only")
+        obs = torch.as_tensor(np.asarray(observation)).reshape(1, -1)
+        with torch.no_grad():
+            mean, _ = policy_gaussian(self.policy, obs)
+        return np.clip(mean.numpy().reshape(self._shape), self._low, self._high), None
+
+
 def save_student(model: PPO, path: str | Path) -> Path:
     """Write the student where ``stable_baselines3.PPO.load(path)`` reads it back.
 

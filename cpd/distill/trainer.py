@@ -22,6 +22,9 @@ from cpd.distill.student import actor_parameters, policy_gaussian
 
 logger = logging.getLogger(__name__)
 
+GATHER_BATCHES = 64
+"""Minibatches gathered from the data at once (64 x 100 rows x 262 floats: 6.7 MB)."""
+
 OPTIMIZERS: dict[str, type[torch.optim.Optimizer]] = {
     "adadelta": torch.optim.Adadelta,
     "adam": torch.optim.Adam,
@@ -122,6 +125,7 @@ def distill(
     actions = _stack(parts, "actions", policy.device)
     action_mean = _stack(parts, "action_mean", policy.device)
     action_log_std = _stack(parts, "action_log_std", policy.device)
+    targets = (actions, action_mean, action_log_std)
     n_current = data.current.n_transitions
     n_memory = obs.shape[0] - n_current
 
@@ -132,15 +136,23 @@ def distill(
     for epoch in range(1, epochs + 1):
         start = time.perf_counter()
         loss_sum, n_samples = 0.0, 0
-        for rows in minibatch_rows(n_current, n_memory, batch_size, generator):
-            mean, log_std = policy_gaussian(policy, obs[rows])
-            target = ExpertTargets(actions[rows], action_mean[rows], action_log_std[rows])
-            batch_loss = loss_fn(mean, log_std, target)
-            optim.zero_grad(set_to_none=True)
-            batch_loss.backward()
-            optim.step()
-            loss_sum += batch_loss.item() * rows.shape[0]
-            n_samples += rows.shape[0]
+        batches = minibatch_rows(n_current, n_memory, batch_size, generator)
+        for first in range(0, len(batches), GATHER_BATCHES):
+            group = batches[first : first + GATHER_BATCHES]
+            rows = torch.cat(group)
+            # One gather per group of minibatches; each minibatch is then a view.
+            fields = [torch.index_select(x, 0, rows) for x in (obs, *targets)]
+            offset = 0
+            for size in (b.shape[0] for b in group):
+                o, a, m, s = (x[offset : offset + size] for x in fields)
+                offset += size
+                mean, log_std = policy_gaussian(policy, o)
+                batch_loss = loss_fn(mean, log_std, ExpertTargets(a, m, s))
+                optim.zero_grad(set_to_none=True)
+                batch_loss.backward()
+                optim.step()
+                loss_sum += batch_loss.item() * size
+                n_samples += size
         record = EpochLog(epoch, loss_sum / n_samples, n_samples, time.perf_counter() - start)
         epoch_losses.append(record.mean_loss)
         logger.info(
