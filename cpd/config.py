@@ -195,10 +195,12 @@ def check_config_files(paths: Iterable[str | Path]) -> None:
     for path in paths:
         if Path(path).is_file():
             data = read_yaml(path)
-            if data is not None and not isinstance(data, dict):
+            if not isinstance(data, dict):
+                # Snakemake refuses these too, with a message that names no file.
+                got = "nothing (an empty file)" if data is None else f"a {type(data).__name__}"
                 raise ConfigError(
-                    f"{path}: expected a mapping of sections (key: value), "
-                    f"got a {type(data).__name__}"
+                    f"{path}: expected a mapping of sections (key: value), got {got}; "
+                    "Snakemake refuses a config file without keys at top level"
                 )
 
 

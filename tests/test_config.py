@@ -149,6 +149,9 @@ def test_a_misspelt_key_gets_did_you_mean() -> None:
         ("ppo:\n\ttotal_timesteps: 5\n", "overlay.yaml:2:1: found character '\\t'"),
         ("- runs\n- 3\n", "overlay.yaml: expected a mapping of sections (key: value), got a list"),
         ("runs: 2\nruns: 3\n", "overlay.yaml:2:1: duplicate key 'runs'"),
+        ("", "overlay.yaml: expected a mapping of sections (key: value), got nothing"),
+        ("# only a comment\n", "got nothing (an empty file)"),
+        ("3\n", "got a int; Snakemake refuses a config file without keys at top level"),
         ("eval:\n  episods: 3\n", "'episods': did you mean 'episodes'?"),
     ],
 )
