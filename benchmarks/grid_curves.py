@@ -113,8 +113,13 @@ def benchmark(path: Path) -> tuple[float, float] | None:
 
 
 def search_cpu_minutes(logs: Path, search_logs: list[Path], job: str) -> float:
-    """CPU minutes of a gait search (where it was computed); 0 for a method without one."""
-    for source in (logs, *search_logs):
+    """CPU minutes of a job's gait search; 0 for a method without one (no search log in its
+    own tree). A search restored from the cache is priced from the tree that computed it."""
+    own = logs / "search_gait" / f"{job}.log"
+    if not own.is_file():
+        return 0.0
+    sources = [logs] if RESTORED not in own.read_text() else search_logs
+    for source in sources:
         log = source / "search_gait" / f"{job}.log"
         if not log.is_file() or RESTORED in log.read_text():
             continue
@@ -122,9 +127,7 @@ def search_cpu_minutes(logs: Path, search_logs: list[Path], job: str) -> float:
         if record is None:
             raise SystemExit(f"no benchmark record for the gait search {job} under {source}")
         return record[1] / 60
-    if (logs / "search_gait" / f"{job}.log").is_file():
-        raise SystemExit(f"the gait search {job} was restored; name its tree with --search-logs")
-    return 0.0
+    raise SystemExit(f"the gait search {job} was restored; name its tree with --search-logs")
 
 
 def points(method: str, results: Path, logs: Path, search_logs: list[Path]) -> list[Point]:
@@ -210,9 +213,19 @@ def table(rows: list[Point], budgets: list[int], fit_from: int) -> str:
     return "\n".join(lines)
 
 
+def _point(row: dict[str, str]) -> Point:
+    """A ``Point`` from a row of an ``--out`` file."""
+    kinds = {f.name: f.type for f in fields(Point)}
+    convert = {"str": str, "int": int, "float": float, "bool": lambda v: v == "True"}
+    return Point(**{k: convert[kinds[k]](v) for k, v in row.items()})
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("trees", nargs="+", help="METHOD=RESULTS_DIR:LOGS_DIR")
+    parser.add_argument("trees", nargs="*", help="METHOD=RESULTS_DIR:LOGS_DIR")
+    parser.add_argument(
+        "--rows", type=Path, help="print the table from an earlier --out file instead of trees"
+    )
     parser.add_argument(
         "--search-logs",
         type=Path,
@@ -220,10 +233,16 @@ def main() -> None:
         default=[],
         help="logs of the trees that computed the cached searches",
     )
-    parser.add_argument("--out", type=Path, required=True)
+    parser.add_argument("--out", type=Path)
     parser.add_argument("--budgets", type=int, nargs="*", default=[])
     parser.add_argument("--fit-from", type=int, default=100_000)
     args = parser.parse_args()
+    if args.rows is not None:
+        with args.rows.open(newline="") as handle:
+            print(table([_point(r) for r in csv.DictReader(handle)], args.budgets, args.fit_from))
+        return
+    if not args.trees or args.out is None:
+        parser.error("give METHOD=RESULTS_DIR:LOGS_DIR trees and --out, or --rows")
     rows: list[Point] = []
     for tree in args.trees:
         method, _, dirs = tree.partition("=")
