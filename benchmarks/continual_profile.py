@@ -13,9 +13,10 @@ data's size, not its values), evaluated with the config's physics and
   the rest of the rollout loop;
 - demonstration loading, and everything else (model files, scores, provenance).
 
-The floor is the evaluation's env steps at the env's own step cost (a rollout of
-the same object with actions from a fixed table, no policy, measured here) plus
-the plain loop's time: the issue's bound is wall <= 1.2 x floor. One thread.
+The floor is the evaluation's env steps at the env's own step cost (rollouts of
+each object with actions from a fixed table, no policy, measured here; every
+object gets as many evaluation steps, so their mean) plus the plain loop's
+time: the issue's bound is wall <= 1.2 x floor. One thread.
 
     .venv/bin/python benchmarks/continual_profile.py [--strategies Naive ReplayRP Cumulative]
 """
@@ -24,6 +25,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import importlib
 import tempfile
 import time
 from collections import defaultdict
@@ -106,7 +108,7 @@ def synthetic_demos(object_name: str, episodes: int, obs_dim: int, act_dim: int,
     )
 
 
-def env_step_seconds(object_name: str, physics, steps: int = 1000) -> float:
+def env_step_seconds(object_name: str, physics, steps: int = 500) -> float:
     """The env's own cost per step (physics and its Python), without a policy."""
     env = make_env(object_name, physics)
     table = np.random.default_rng(0).uniform(-1, 1, (EPISODE_STEPS, env.action_space.shape[0]))
@@ -162,6 +164,10 @@ def profile(strategy: str, config, demo_paths: list[Path], out: Path) -> dict[st
         from stable_baselines3.common.base_class import BaseAlgorithm
 
         stack.enter_context(clocks.wrap(BaseAlgorithm, "predict", "policy inference"))
+        student = importlib.import_module("cpd.distill.student")
+        if hasattr(student, "DeterministicActor"):  # the evaluation's own predictor
+            actor = student.DeterministicActor
+            stack.enter_context(clocks.wrap(actor, "predict", "policy inference"))
         start = time.perf_counter()
         result = run_module.run_stream(
             demo_paths,
@@ -212,8 +218,12 @@ def main() -> None:
             path = out / f"{name}.h5"
             write_demos(path, synthetic_demos(name, episodes, obs_dim, act_dim, i), {"seed": 0})
             demo_paths.append(path)
-        step_s = env_step_seconds(config.objects[0], config.physics)
-        print(f"env step ({config.objects[0]}, no policy): {1000 * step_s:.2f} ms")
+        # Every object is evaluated on as many steps, so the floor's cost per step is the
+        # mean over the stream of each object's own.
+        costs = {name: env_step_seconds(name, config.physics) for name in config.objects}
+        step_s = float(np.mean(list(costs.values())))
+        shown = ", ".join(f"{name} {1000 * s:.2f}" for name, s in costs.items())
+        print(f"env step without a policy, ms: {shown}; mean {1000 * step_s:.2f}")
         header = "| strategy | wall s | floor s | wall / floor | training s | plain loop s "
         header += "| trainer / plain | evaluation s | env creation | resets | stepSimulation "
         header += "| env Python | inference | rest of rollout | loading demos | other |"

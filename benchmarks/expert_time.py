@@ -59,7 +59,11 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp)
         files = ExpertFiles(
-            out / "best.zip", out / "final.zip", out / "evaluations.csv", out / "meta.json"
+            out / "best.zip",
+            out / "final.zip",
+            out / "evaluations.csv",
+            out / "meta.json",
+            out / "timing.json",
         )
         provenance = make_provenance("train_expert", {"ppo": dataclasses.asdict(ppo)}, "probe")
         profile = cProfile.Profile(time.process_time)

@@ -245,7 +245,7 @@ def train(directory: Path) -> Any:
         ExpertFiles(
             *(
                 directory / name
-                for name in ("best.zip", "final.zip", "evaluations.csv", "meta.json")
+                for name in ("best.zip", "final.zip", "evaluations.csv", "meta.json", "timing.json")
             )
         ),
         directory / "seed0.ckpt",

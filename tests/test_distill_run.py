@@ -86,7 +86,14 @@ def test_run_stream_writes_every_file(replay_run, demo_paths: list[Path]) -> Non
         student_after_name(0, "cube"),
         student_after_name(1, "rect"),
     ]
-    for path in (files.student, files.scores, files.train_log, files.meta, *files.students_after):
+    for path in (
+        files.student,
+        files.scores,
+        files.train_log,
+        files.meta,
+        files.timing,
+        *files.students_after,
+    ):
         assert path.is_file(), path
     assert not list(files.scores.parent.glob(".*")), "temporary files left behind"
     assert replay_run.scores.shape == (len(OBJECTS), len(OBJECTS))
@@ -100,7 +107,9 @@ def test_run_stream_writes_every_file(replay_run, demo_paths: list[Path]) -> Non
         read_stream_scores(files.scores, ("rect", "cube"))
 
     log_lines = files.train_log.read_text().splitlines()
-    assert log_lines[0] == "experience,trained_on,epoch,loss,samples,samples_per_s,seconds"
+    assert log_lines[0] == "experience,trained_on,epoch,loss,samples"
+    timing = json.loads(files.timing.read_text())
+    assert timing["wall_s"] > 0 and all(e["seconds"] > 0 for e in timing["epochs"])
     assert len(log_lines) == 1 + len(OBJECTS) * DISTILL.epochs
 
     meta = json.loads(files.meta.read_text())

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+import zipfile
 from dataclasses import replace
 from pathlib import Path
 
@@ -63,6 +64,7 @@ def files_in(directory: Path) -> ExpertFiles:
         final_model=directory / "final_model.zip",
         evaluations=directory / "evaluations.csv",
         meta=directory / "meta.json",
+        timing=directory / "timing.json",
     )
 
 
@@ -175,8 +177,11 @@ def test_training_killed_mid_episode_resumes_exactly(tmp_path: Path) -> None:
 
 
 class FakeModel:
-    def save(self, path: Path) -> None:
-        Path(path).write_bytes(b"model")
+    """Saves as an SB3 model does: a zip archive, to a path or a file object."""
+
+    def save(self, path, exclude=None) -> None:
+        with zipfile.ZipFile(path, "w") as archive:
+            archive.writestr("data", "{}")
 
 
 def test_checkpoint_of_other_settings_is_not_resumed(tmp_path: Path) -> None:

@@ -30,14 +30,16 @@ def test_row_reads_selection_both_physics_and_every_seeds_time(tmp_path: Path) -
         seed=0,
         paper=_stats([50.0, 30.0]),
     )
-    metas = []
+    metas, timings = [], []
     for seed, wall in ((0, 600.0), (1, 1200.0)):
         path = tmp_path / f"meta{seed}.json"
-        path.write_text(
-            json.dumps({"result": {"seed": seed, "total_timesteps": 2000, "wall_s": wall}})
-        )
+        path.write_text(json.dumps({"result": {"seed": seed, "total_timesteps": 2000}}))
         metas.append(path)
-    row = expert_row("cube", tmp_path / "selected.json", tmp_path / "scores.csv", metas, 192.0)
+        timings.append(tmp_path / f"timing{seed}.json")
+        timings[-1].write_text(json.dumps({"wall_s": wall}))
+    row = expert_row(
+        "cube", tmp_path / "selected.json", tmp_path / "scores.csv", metas, timings, 192.0
+    )
     assert (row.seed, row.steps) == (1, 2000)
     assert (row.score, row.score_std) == (120.0, 20.0)
     assert (row.score_reference, row.score_reference_std) == (70.0, 10.0)
@@ -49,7 +51,9 @@ def test_row_reads_selection_both_physics_and_every_seeds_time(tmp_path: Path) -
 
     (tmp_path / "selected.json").write_text(json.dumps({"seed": 7}))
     with pytest.raises(ValueError, match="selected seed 7"):
-        expert_row("cube", tmp_path / "selected.json", tmp_path / "scores.csv", metas, 192.0)
+        expert_row(
+            "cube", tmp_path / "selected.json", tmp_path / "scores.csv", metas, timings, 192.0
+        )
 
 
 def test_paper_expert_level_is_table_two_naive_diagonal() -> None:

@@ -140,7 +140,9 @@ def test_a_residual_expert_trains_from_its_gait(tmp_path: Path) -> None:
     residual = Residual(read_gait(files.gait), (20,), CONFIG.gait.residual_scale)
     out = tmp_path / "expert"
     out.mkdir()
-    expert = ExpertFiles(*(out / name for name in ("best.zip", "final.zip", "evals.csv", "m.json")))
+    expert = ExpertFiles(
+        *(out / name for name in ("best.zip", "final.zip", "evals.csv", "m.json", "t.json"))
+    )
     provenance = make_provenance("train_expert", {"x": 1}, "code", 0, [files.gait])
     result = train_expert(
         "cube",

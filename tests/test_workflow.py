@@ -272,3 +272,28 @@ def test_parsing_the_workflow_imports_nothing_heavy() -> None:
         [sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=REPO
     )
     assert len(imports) > 5 and result.stdout.strip() == "[]", (imports, result.stdout)
+
+
+@pytest.mark.slow
+def test_a_recomputed_expert_and_continual_run_give_the_same_bytes(
+    smoke_tree: Path, tmp_path: Path
+) -> None:
+    """Equal inputs, equal bytes: only timing.json (wall times) may differ, so a refused
+    cache entry recomputes its job and every job below it restores."""
+    tree = tmp_path / "tree"
+    shutil.copytree(smoke_tree, tree, symlinks=True)
+    jobs = {
+        f"{SMOKE_RESULTS}/experts/cube/seed0": "meta.json",
+        f"{SMOKE_RESULTS}/cpd/Naive/kl/run0": "scores.csv",
+    }
+    shutil.rmtree(tree / f"{SMOKE_RESULTS}/experts/cube/seed0.ckpt")  # a fresh training
+    targets = [f"{job}/{output}" for job, output in jobs.items()]
+    result = snakemake(tree, "-j2", "--force", *targets, "--configfile", SMOKE, timeout=900)
+    assert result.returncode == 0, result.stdout[-3000:]
+    assert result.stdout.count("localrule ") == 2, result.stdout[-3000:]
+    for job in jobs:
+        compared = [p for p in (smoke_tree / job).iterdir() if p.name != "timing.json"]
+        assert len(compared) >= 4
+        for before in compared:
+            after = tree / job / before.name
+            assert after.read_bytes() == before.read_bytes(), after

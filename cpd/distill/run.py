@@ -60,6 +60,7 @@ from cpd.sim.evaluate import (
     evaluate_on_objects,
     make_env,
 )
+from cpd.store.models import save_model
 from cpd.store.provenance import atomic_path, make_provenance, sha256_file, write_json
 from cpd.store.rows import write_rows
 
@@ -73,16 +74,11 @@ SCORES_FILE = "scores.csv"
 EPISODES_FILE = "episodes.csv"
 TRAIN_LOG_FILE = "train_log.csv"
 META_FILE = "meta.json"
+TIMING_FILE = "timing.json"
+"""Wall times and rates: apart from the other files, so equal inputs give equal bytes."""
 
-TRAIN_LOG_COLUMNS = (
-    "experience",
-    "trained_on",
-    "epoch",
-    "loss",
-    "samples",
-    "samples_per_s",
-    "seconds",
-)
+TRAIN_LOG_COLUMNS = ("experience", "trained_on", "epoch", "loss", "samples")
+TIMING_COLUMNS = ("experience", "epoch", "samples_per_s", "seconds")
 
 
 @dataclass(frozen=True)
@@ -120,6 +116,7 @@ class RunFiles:
     episodes: Path  # every evaluation episode behind ``scores``
     train_log: Path
     meta: Path
+    timing: Path
     students_after: tuple[Path, ...]  # one per experience
 
     @classmethod
@@ -131,6 +128,7 @@ class RunFiles:
             episodes=out / EPISODES_FILE,
             train_log=out / TRAIN_LOG_FILE,
             meta=out / META_FILE,
+            timing=out / TIMING_FILE,
             students_after=tuple(
                 out / student_after_name(i, name) for i, name in enumerate(experiences)
             ),
@@ -353,7 +351,7 @@ def run_stream(
             on_epoch=_EpochRecorder(i, experience.object_name, progress, train_log),
         )
         continual_strategy.update(experience)
-        _save_model(student, files.students_after[i])
+        save_model(student, files.students_after[i])
         row = evaluate_on_objects(
             actor, objects, physics_cfg, eval_cfg.episodes, seeds.evaluation[i]
         )
@@ -369,7 +367,10 @@ def run_stream(
         shutil.copyfile(files.students_after[-1], tmp)
     write_scores(files.scores, matrix)
     write_episode_scores(files.episodes, matrix, episodes)
-    write_rows(files.train_log, TRAIN_LOG_COLUMNS, [asdict(r) for r in train_log])
+    rows = [asdict(r) for r in train_log]
+    write_rows(
+        files.train_log, TRAIN_LOG_COLUMNS, [{k: r[k] for k in TRAIN_LOG_COLUMNS} for r in rows]
+    )
     wall_s = time.monotonic() - start
     provenance = make_provenance(
         "distill",
@@ -397,9 +398,10 @@ def run_stream(
             "objects": list(objects),
             "training_transitions": data_sizes,
             "students_sha256": {p.name: sha256_file(p) for p in files.students_after},
-            "wall_s": wall_s,
         },
     )
+    epochs = [{k: r[k] for k in TIMING_COLUMNS} for r in rows]
+    write_json(files.timing, {"wall_s": wall_s, "epochs": epochs})
     logger.info("%s: done in %.0f s, wrote %s", label, wall_s, files.scores.parent)
     return RunResult(matrix, seeds, files, tuple(train_log), wall_s)
 
@@ -439,9 +441,3 @@ def _check_shapes(
                 f"the simulator has {observation_space.shape} and {action_space.shape}; "
                 "resample the demonstrations with the current simulator"
             )
-
-
-def _save_model(model: object, path: Path) -> None:
-    """Save an SB3 model atomically where ``PPO.load(path)`` reads it."""
-    with atomic_path(path) as tmp, open(tmp, "wb") as handle:
-        model.save(handle)  # type: ignore[attr-defined]

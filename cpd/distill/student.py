@@ -19,6 +19,8 @@ from stable_baselines3 import PPO
 from stable_baselines3.common.policies import ActorCriticPolicy
 from stable_baselines3.common.preprocessing import preprocess_obs
 
+from cpd.store.models import save_model
+
 
 class _SpacesOnlyEnv(gym.Env):
     """An environment that only declares its spaces: SB3 needs one to build a PPO agent.
@@ -114,6 +116,5 @@ def save_student(model: PPO, path: str | Path) -> Path:
     path = Path(path)
     if path.suffix != ".zip":
         raise ValueError(f"student path {path} must end in .zip, the format PPO.load reads")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    model.save(path)
+    save_model(model, path)
     return path

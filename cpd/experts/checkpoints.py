@@ -23,6 +23,7 @@ import torch
 from stable_baselines3 import PPO
 from stable_baselines3.common.vec_env import DummyVecEnv
 
+from cpd.store.models import save_model
 from cpd.store.provenance import atomic_path, write_json
 
 log = logging.getLogger(__name__)
@@ -151,7 +152,7 @@ class Checkpoints:
         partial = self.directory / f".{step_dir.name}.partial"
         shutil.rmtree(partial, ignore_errors=True)
         partial.mkdir(parents=True)
-        model.save(partial / "model.zip")
+        save_model(model, partial / "model.zip")
         if best_model is not None:
             shutil.copyfile(best_model, partial / "best_model.zip")
         with open(partial / "state.pkl", "wb") as handle:

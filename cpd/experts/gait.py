@@ -103,7 +103,6 @@ OBJECTIVES = ("score", "upright_score")
 GENERATION_FIELDS = [
     "generation",
     "episodes",
-    "wall_s",
     "mean_objective",
     "best_objective",
     "check_score",
@@ -166,9 +165,10 @@ def search_gait(
                 checks.append({"generation": generation, "score": score, "upright_score": upright})
                 if best is None or (score, upright)[objective] > best[0]:
                     best = ((score, upright)[objective], mean_gait)
-            row["wall_s"] = round(time.monotonic() - start, 1)
             rows.append(row)
-            _log_progress(object_name, seed, generation, gait_config.generations, row)
+            # The wall time goes to the log only: the CSV is the same bytes on every run.
+            wall_s = time.monotonic() - start
+            _log_progress(object_name, seed, generation, gait_config.generations, row, wall_s)
     finally:
         env.close()
     assert best is not None  # the last generation is always checked
@@ -204,9 +204,14 @@ def search_gait(
 
 
 def _log_progress(
-    object_name: str, seed: int, generation: int, generations: int, row: dict[str, Any]
+    object_name: str,
+    seed: int,
+    generation: int,
+    generations: int,
+    row: dict[str, Any],
+    wall_s: float,
 ) -> None:
-    rate = generation / max(row["wall_s"], 1e-9)
+    rate = generation / max(wall_s, 1e-9)
     check = ""
     if row["check_score"] != "":
         check = f", check {row['check_score']:.1f} deg (upright {row['check_upright_score']:.1f})"

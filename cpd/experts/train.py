@@ -50,6 +50,7 @@ from cpd.experts.gait import Gait
 from cpd.experts.residual import ResidualGaitPolicy, residual_policy_kwargs
 from cpd.sim.evaluate import make_env, run_episodes
 from cpd.store.codehash import environment
+from cpd.store.models import save_model
 from cpd.store.provenance import Provenance, atomic_path, config_hash, write_json
 
 log = logging.getLogger(__name__)
@@ -63,6 +64,7 @@ class ExpertFiles:
     final_model: Path
     evaluations: Path
     meta: Path
+    timing: Path  # wall time and rate: apart from meta.json, which selection hashes
 
 
 @dataclass(frozen=True)
@@ -78,8 +80,6 @@ class TrainResult:
     best_score: float  # degrees
     final_return: float
     final_score: float  # degrees
-    wall_s: float
-    steps_per_s: float
 
 
 def _duration(seconds: float) -> str:
@@ -156,8 +156,7 @@ class _ExpertCallback(BaseCallback):
                 evaluation.mean_score,
             )
             if self.state.best is evaluation:
-                with atomic_path(self.best_path) as tmp:
-                    self.model.save(tmp)
+                save_model(self.model, self.best_path)
         self.state.rng = capture_rng(self.training_env)
         best = self.best_path if self.best_path.is_file() else None
         self.checkpoints.save(self.model, self.state, best)
@@ -294,8 +293,9 @@ def train_expert(
     Snakemake recorded them as complete resumes there instead of at step 0, and
     the next attempt with other settings replaces it. ``callback`` is an extra
     stable-baselines3 callback (tests use one to interrupt training). The final
-    model is always evaluated, so ``final_return`` is its own; ``wall_s`` counts
-    this attempt only.
+    model is always evaluated, so ``final_return`` is its own. ``timing.json``
+    holds the attempt's wall time and rate (this attempt only), apart from
+    ``meta.json``, which selection reads and hashes: equal training, equal bytes.
     """
     torch.set_num_threads(1)
     lock = ExpertLock(checkpoint_dir)  # a second job for this expert exits, naming the first
@@ -320,8 +320,7 @@ def train_expert(
         if residual is not None and not state.evaluations:
             # The untrained residual is (nearly) the gait: the expert never ends below it.
             state.evaluations.append(evaluate(model, 0))
-            with atomic_path(best_path) as tmp:
-                model.save(tmp)
+            save_model(model, best_path)
         log.info(
             "training %s seed %d from step %d to %d",
             object_name,
@@ -344,8 +343,7 @@ def train_expert(
             final = evaluate(model, model.num_timesteps)
             state.evaluations.append(final)
             if state.best is final:
-                with atomic_path(best_path) as tmp:
-                    model.save(tmp)
+                save_model(model, best_path)
         wall_s = time.monotonic() - start
     finally:
         env.close()
@@ -354,8 +352,7 @@ def train_expert(
 
     best = state.best
     assert best is not None  # at least the final evaluation exists
-    with atomic_path(files.final_model) as tmp:
-        model.save(tmp)
+    save_model(model, files.final_model)
     with atomic_path(files.best_model) as tmp:
         shutil.copyfile(best_path, tmp)
     write_evaluations(files.evaluations, state.evaluations)
@@ -369,10 +366,10 @@ def train_expert(
         best_score=best.mean_score,
         final_return=final.mean_return,
         final_score=final.mean_score,
-        wall_s=wall_s,
-        steps_per_s=(model.num_timesteps - resumed_from) / max(wall_s, 1e-9),
     )
     write_json(files.meta, {"provenance": provenance.to_dict(), "result": asdict(result)})
+    steps_per_s = (model.num_timesteps - resumed_from) / max(wall_s, 1e-9)
+    write_json(files.timing, {"wall_s": wall_s, "steps_per_s": steps_per_s})
     log.info(
         "done: best return %.1f (score %.1f deg) at step %d",
         best.mean_return,

@@ -46,9 +46,11 @@ def expert_row(
     selection: str | os.PathLike[str],
     scores: str | os.PathLike[str],
     metas: Sequence[str | os.PathLike[str]],
+    timings: Sequence[str | os.PathLike[str]],
     paper: float,
 ) -> ExpertRow:
-    """Read one object's ``selected.json``, ``scores.csv`` and every seed's ``meta.json``."""
+    """Read one object's ``selected.json``, ``scores.csv`` and every seed's ``meta.json``
+    and ``timing.json`` (in the same seed order)."""
     chosen = json.loads(Path(selection).read_text())["seed"]
     with open(scores, newline="") as handle:
         rows = list(csv.DictReader(handle))
@@ -59,7 +61,9 @@ def expert_row(
     upright = np.array([float(r["upright_score_reference"]) for r in rows])
     paper_physics = np.array([float(r["score_paper_physics"]) for r in rows])
     results = [json.loads(Path(path).read_text())["result"] for path in metas]
+    walls = [float(json.loads(Path(path).read_text())["wall_s"]) for path in timings]
     by_seed = {int(r["seed"]): r for r in results}
+    wall_by_seed = dict(zip(by_seed, walls, strict=True))
     if chosen not in by_seed:
         raise ValueError(f"{object_name}: selected seed {chosen} has no meta.json among {metas}")
     return ExpertRow(
@@ -74,8 +78,8 @@ def expert_row(
         score_paper_physics=float(paper_physics.mean()),
         paper=paper,
         reference_over_paper=float(reference.mean() / paper) if paper else float("nan"),
-        wall_min=float(by_seed[chosen]["wall_s"]) / 60,
-        wall_min_all_seeds=sum(float(r["wall_s"]) for r in results) / 60,
+        wall_min=wall_by_seed[chosen] / 60,
+        wall_min_all_seeds=sum(walls) / 60,
     )
 
 

@@ -77,6 +77,7 @@ EXPERT = {
         ("final_model", ".zip"),
         ("evaluations", ".csv"),
         ("meta", ".json"),
+        ("timing", ".json"),
     )
 }
 EXPERT_CHECKPOINTS = result("experts/{object}/seed{seed}.ckpt")
@@ -162,6 +163,7 @@ def cpd_run_files(run_dir):
         "episodes": f"{run_dir}/episodes.csv",
         "train_log": f"{run_dir}/train_log.csv",
         "meta": f"{run_dir}/meta.json",
+        "timing": f"{run_dir}/timing.json",
     }
 
 
@@ -271,6 +273,7 @@ def experts_table_inputs():
         "selections": expand(SELECTED["selection"], object=CONFIG.objects),
         "scores": expert_scores(),
         "metas": expand(EXPERT["meta"], object=CONFIG.objects, seed=CONFIG.expert_seeds),
+        "timings": expand(EXPERT["timing"], object=CONFIG.objects, seed=CONFIG.expert_seeds),
     }
 
 

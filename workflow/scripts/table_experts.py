@@ -17,6 +17,7 @@ rows = [
         snakemake.input.selections[k],
         snakemake.input.scores[k],
         snakemake.input.metas[k * seeds : (k + 1) * seeds],
+        snakemake.input.timings[k * seeds : (k + 1) * seeds],
         paper[name],
     )
     for k, name in enumerate(stream)

@@ -1,0 +1,46 @@
+"""Saving stable-baselines3 models as byte-deterministic zip files.
+
+SB3 stamps three members of its zip (``data``, ``_stable_baselines3_version``,
+``system_info.txt``) with the wall clock, so the same weights saved twice differ
+in their bytes, and every job downstream of a recomputed model would miss the
+output cache; it also pickles two wall-clock attributes (:data:`VOLATILE`).
+Here those are left out and every member gets the zip format's earliest date,
+in SB3's member order, so equal weights give equal files.
+"""
+
+from __future__ import annotations
+
+import io
+import os
+import zipfile
+from typing import Any
+
+from cpd.store.provenance import atomic_path
+
+ZIP_EPOCH = (1980, 1, 1, 0, 0, 0)
+"""The earliest date a zip member can carry; torch's own members use it too."""
+
+VOLATILE = ("start_time", "ep_info_buffer")
+"""Attributes SB3 would pickle into ``data`` that hold wall-clock times (``learn``'s start;
+the Monitor's episode times): logging only, so a loaded model trains the same without."""
+
+
+def normalized_zip(data: bytes) -> bytes:
+    """``data`` (a zip archive) with every member's date set to :data:`ZIP_EPOCH`."""
+    out = io.BytesIO()
+    with zipfile.ZipFile(io.BytesIO(data)) as source, zipfile.ZipFile(out, "w") as target:
+        for member in source.infolist():
+            fixed = zipfile.ZipInfo(member.filename, date_time=ZIP_EPOCH)
+            fixed.compress_type = member.compress_type
+            fixed.external_attr = member.external_attr
+            target.writestr(fixed, source.read(member))
+    return out.getvalue()
+
+
+def save_model(model: Any, path: str | os.PathLike[str]) -> None:
+    """Save an SB3 model where ``PPO.load(path)`` reads it: atomically, and byte for byte
+    the same whenever the weights (and versions) are."""
+    buffer = io.BytesIO()
+    model.save(buffer, exclude=list(VOLATILE))
+    with atomic_path(path) as tmp:
+        tmp.write_bytes(normalized_zip(buffer.getvalue()))
