@@ -13,7 +13,7 @@ from __future__ import annotations
 import copy
 import difflib
 from collections.abc import Iterable, Iterator, Mapping, Sequence
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any, Self
 
@@ -100,7 +100,54 @@ def validate_config(data: Mapping[str, Any], source: str = "config") -> dict[str
         details = "\n  ".join(_describe(error) for error in errors)
         raise ConfigError(f"invalid {source}:\n  {details}")
     Config.from_dict(config)
+    for name in config.get("expert_overrides", {}):
+        if name not in config["objects"]:
+            raise ConfigError(
+                f"invalid {source}:\n  expert_overrides.{name}: not one of objects "
+                f"{config['objects']}"
+            )
+        recipe = expert_recipe(config, name)
+        errors = sorted(
+            validator.iter_errors(recipe), key=lambda e: list(map(str, e.absolute_path))
+        )
+        if errors:
+            details = "\n  ".join(_describe(error) for error in errors)
+            raise ConfigError(f"invalid {source}, expert_overrides.{name} merged:\n  {details}")
+        try:
+            Config.from_dict(recipe)
+        except ConfigError as error:
+            raise ConfigError(f"{source}, expert_overrides.{name}: {error}") from None
     return config
+
+
+def recipe_label(recipe: Mapping[str, Any]) -> str:
+    """An expert recipe in words, for the experts table: method, budget, training physics."""
+    steps = recipe["ppo"]["total_timesteps"]
+    if recipe["expert_method"] == "gait_residual":
+        gait = recipe["gait"]
+        label = (
+            f"gait {gait['period']} steps ({gait['generations']} x {gait['popsize']} CMA-ES)"
+            f" + PPO residual {steps:,} steps"
+        )
+    else:
+        label = f"PPO {steps:,} steps"
+    return f"{label}, substep {recipe['physics']['bullet_time_step']:g} s"
+
+
+EXPERT_SECTIONS = ("gait", "ppo", "physics")
+"""The sections an object's expert recipe may override (beside ``expert_method``)."""
+
+
+def expert_recipe(config: Mapping[str, Any], object_name: str) -> dict[str, Any]:
+    """The config an object's experts train with: ``expert_overrides[object_name]`` merged
+    over ``config`` (a validated config; the result has no overrides of its own)."""
+    override = config.get("expert_overrides", {}).get(object_name, {})
+    recipe = copy.deepcopy({k: v for k, v in config.items() if k != "expert_overrides"})
+    if "expert_method" in override:
+        recipe["expert_method"] = override["expert_method"]
+    for section in EXPERT_SECTIONS:
+        _merge(recipe[section], override.get(section, {}))
+    return recipe
 
 
 class _StrictLoader(yaml.SafeLoader):
@@ -418,6 +465,7 @@ class Config:
     unseen_objects: tuple[str, ...]
     runs: int
     eval: EvalConfig
+    expert_overrides: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> Config:
@@ -440,6 +488,7 @@ class Config:
             unseen_objects=tuple(data["unseen_objects"]),
             runs=int(data["runs"]),
             eval=EvalConfig.from_dict(data["eval"]),
+            expert_overrides=copy.deepcopy(dict(data.get("expert_overrides", {}))),
         )
 
     def __post_init__(self) -> None:

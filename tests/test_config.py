@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import typing
 from pathlib import Path
 
@@ -16,9 +17,12 @@ from cpd.config import (
     ConfigError,
     PPOConfig,
     check_config,
+    expert_recipe,
     load_config,
     load_schema,
     misplaced_target,
+    read_yaml,
+    recipe_label,
     scale_name,
     validate_config,
 )
@@ -224,3 +228,44 @@ def test_scale_is_named_by_the_results_tree_not_the_file_name() -> None:
     assert scale_name("results-paper") == "paper"
     assert scale_name("/scratch/me/results-paper") == "paper"
     assert scale_name("mine") == "mine"
+
+
+def _with_overrides(overrides: dict) -> dict:
+    base = read_yaml(REPO / "config.yaml")
+    return {**base, "expert_overrides": overrides}
+
+
+def test_expert_overrides_merge_per_object_and_leave_the_rest() -> None:
+    overrides = {"cube": {"expert_method": "ppo", "ppo": {"total_timesteps": 1_000_000}}}
+    config = validate_config(_with_overrides(overrides))
+    cube, rect = expert_recipe(config, "cube"), expert_recipe(config, "rect")
+    assert cube["expert_method"] == "ppo" and cube["ppo"]["total_timesteps"] == 1_000_000
+    assert cube["ppo"]["n_steps"] == config["ppo"]["n_steps"]  # merged, not replaced
+    assert rect["expert_method"] == "gait_residual" and rect["ppo"] == config["ppo"]
+    assert recipe_label(cube) == "PPO 1,000,000 steps, substep 0.0004 s"
+    assert recipe_label(rect).startswith("gait 40 steps (10 x 10 CMA-ES) + PPO residual 40,000")
+
+
+@pytest.mark.parametrize(
+    ("overrides", "message"),
+    [
+        ({"sphere": {"expert_method": "ppo"}}, "expert_overrides.sphere: not one of objects"),
+        ({"cube": {"ppo": {"total_timestep": 5}}}, "did you mean 'total_timesteps'?"),
+        ({"cube": {"physics": {"gait_clock": []}}}, "expert_overrides.cube.physics"),
+        ({"cube": {"gait": {"period": 20}}}, "expert_overrides.cube: "),  # 20 not in the clock
+        ({"cube": {"method": "ppo"}}, "method"),
+    ],
+)
+def test_bad_expert_overrides_are_errors(overrides: dict, message: str) -> None:
+    with pytest.raises(ConfigError, match=re.escape(message)):
+        validate_config(_with_overrides(overrides))
+
+
+def test_an_override_changes_only_that_objects_expert_jobs(workflow_copy: Path) -> None:
+    overlay = workflow_copy / "override.yaml"
+    overlay.write_text("expert_overrides:\n  cube: {expert_method: ppo}\n")
+    configs = ["--configfile", "workflow/configs/smoke.yaml", "override.yaml"]
+    result = snakemake(workflow_copy, "-n", "results-smoke/tables/experts.csv", *configs)
+    assert result.returncode == 0, result.stdout[-3000:]
+    counts = {m[1]: int(m[2]) for m in re.finditer(r"^(\w+)\s+(\d+)\s*$", result.stdout, re.M)}
+    assert counts["search_gait"] == 2 and counts["train_expert"] == 4  # rect's gaits only

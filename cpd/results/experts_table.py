@@ -27,6 +27,7 @@ class ExpertRow:
     """One object's selected expert; scores in degrees (mean and std over episodes)."""
 
     object: str
+    recipe: str  # how its experts were trained (cpd.config.recipe_label)
     seed: int
     steps: int
     score: float
@@ -48,6 +49,7 @@ def expert_row(
     metas: Sequence[str | os.PathLike[str]],
     timings: Sequence[str | os.PathLike[str]],
     paper: float,
+    recipe: str = "",
 ) -> ExpertRow:
     """Read one object's ``selected.json``, ``scores.csv`` and every seed's ``meta.json``
     and ``timing.json`` (in the same seed order)."""
@@ -68,6 +70,7 @@ def expert_row(
         raise ValueError(f"{object_name}: selected seed {chosen} has no meta.json among {metas}")
     return ExpertRow(
         object=object_name,
+        recipe=recipe,
         seed=chosen,
         steps=int(by_seed[chosen]["total_timesteps"]),
         score=float(train.mean()),
@@ -86,6 +89,7 @@ def expert_row(
 #: The experts table's page headers (degrees, minutes); the CSV keeps the field names.
 HEADERS = {
     "object": "object",
+    "recipe": "recipe",
     "seed": "seed",
     "steps": "PPO steps",
     "score": "training physics",

@@ -5,7 +5,7 @@ import sys
 from pathlib import Path
 from types import SimpleNamespace
 
-from cpd.config import Config, misplaced_target, scale_name
+from cpd.config import Config, expert_recipe, misplaced_target, recipe_label, scale_name
 from cpd.distill.settings import relevant_distill_settings
 from cpd.plan import shipped_minutes
 from cpd.store.codehash import rule_code
@@ -106,9 +106,28 @@ def benchmark_path(rule_name, pattern):
     return f"{LOGS}/benchmarks/{rule_name}/{pattern}.tsv"
 
 
+# Each object's expert recipe: the config with its expert_overrides merged (the
+# config's own sections, unchanged, for an object without overrides).
+RECIPES = {name: expert_recipe(config, name) for name in CONFIG.objects}
+
+
+def recipe_section(name):
+    """An expert job's ``name`` section (gait, ppo, physics), from its object's recipe."""
+    return lambda wildcards: canonical(RECIPES[wildcards.object][name])
+
+
+def recipe_method(wildcards):
+    return RECIPES[wildcards.object]["expert_method"]
+
+
+GAIT_OBJECTS = [
+    name for name in CONFIG.objects if RECIPES[name]["expert_method"] == "gait_residual"
+]
+
+
 def expert_gait(wildcards):
     """The gait a residual expert trains over; nothing for plain PPO experts."""
-    if CONFIG.expert_method != "gait_residual":
+    if recipe_method(wildcards) != "gait_residual":
         return {}
     return {"gait": GAIT["gait"].format(**wildcards)}
 
@@ -131,11 +150,7 @@ def part1_results():
     """Every result of experts, demonstrations and expert recordings."""
     return [
         *expand(list(EXPERT.values()), object=CONFIG.objects, seed=CONFIG.expert_seeds),
-        *(
-            expand(list(GAIT.values()), object=CONFIG.objects, seed=CONFIG.expert_seeds)
-            if CONFIG.expert_method == "gait_residual"
-            else []
-        ),
+        *expand(list(GAIT.values()), object=GAIT_OBJECTS, seed=CONFIG.expert_seeds),
         *expand(list(SELECTED.values()), object=CONFIG.objects),
         *expand(DEMOS, object=CONFIG.objects),
         *expand(RECORDING, policy="expert", object=CONFIG.objects),
@@ -475,11 +490,10 @@ def made_from():
     """
     loss = CONFIG.distill.loss
     chain = {}
-    if CONFIG.expert_method == "gait_residual":
-        for name in CONFIG.objects:
-            for seed in CONFIG.expert_seeds:
-                gait = GAIT["gait"].format(object=name, seed=seed)
-                chain[EXPERT["best_model"].format(object=name, seed=seed)] = [gait]
+    for name in GAIT_OBJECTS:
+        for seed in CONFIG.expert_seeds:
+            gait = GAIT["gait"].format(object=name, seed=seed)
+            chain[EXPERT["best_model"].format(object=name, seed=seed)] = [gait]
     for name in CONFIG.objects:
         chain[DEMOS.format(object=name)] = [SELECTED["model"].format(object=name)]
         chain[EXPERT_SCORES["scores"].format(object=name)] = [SELECTED["model"].format(object=name)]

@@ -9,8 +9,8 @@ rule search_gait:
     output:
         **GAIT,
     params:
-        gait=SECTION["gait"],
-        physics=SECTION["physics"],
+        gait=recipe_section("gait"),
+        physics=recipe_section("physics"),
         code=code_of("search_gait"),
     log:
         log_path("search_gait", "{object}/seed{seed}"),
@@ -32,10 +32,10 @@ rule train_expert:
     output:
         **EXPERT,
     params:
-        method=config["expert_method"],
-        gait=SECTION["gait"],
-        ppo=SECTION["ppo"],
-        physics=SECTION["physics"],
+        method=recipe_method,
+        gait=recipe_section("gait"),
+        ppo=recipe_section("ppo"),
+        physics=recipe_section("physics"),
         code=code_of("train_expert"),
         # Kept across attempts so that a killed job resumes; not an output, so
         # Snakemake never deletes it. train_expert removes it once done.

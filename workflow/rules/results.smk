@@ -136,6 +136,7 @@ rule table_experts:
         scale=SCALE,
         stream=list(CONFIG.objects),
         seeds=list(CONFIG.expert_seeds),
+        recipes={name: recipe_label(RECIPES[name]) for name in CONFIG.objects},
         code=code_of("table_experts"),
     log:
         log_path("table_experts", "experts"),

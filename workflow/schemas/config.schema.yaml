@@ -42,6 +42,26 @@ properties:
     type: string
     enum: [ppo, gait_residual]
     default: ppo
+  expert_overrides:
+    description: >-
+      Per-object expert recipes. For an object named here (one of `objects`), its
+      experts train with these keys merged over the config's, as a --configfile
+      overlay merges: expert_method, and any keys of the gait, ppo and physics
+      sections. Each object's merged recipe is checked like a whole config.
+      physics.gait_clock cannot differ, since every expert and the student read the
+      same observation; demonstrations, students and the tables keep the config's
+      physics, and the experts table names each object's recipe.
+    type: object
+    default: {}
+    propertyNames: {pattern: "^[a-z][a-z0-9]*$"}
+    additionalProperties:
+      type: object
+      additionalProperties: false
+      properties:
+        expert_method: {type: string, enum: [ppo, gait_residual]}
+        gait: {type: object}
+        ppo: {type: object}
+        physics: {type: object, not: {required: [gait_clock]}}
   gait:
     description: >-
       The gait primitive of expert_method gait_residual: a Fourier series of `period`

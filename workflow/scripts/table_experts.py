@@ -19,6 +19,7 @@ rows = [
         snakemake.input.metas[k * seeds : (k + 1) * seeds],
         snakemake.input.timings[k * seeds : (k + 1) * seeds],
         paper[name],
+        snakemake.params.recipes[name],
     )
     for k, name in enumerate(stream)
 ]
@@ -33,7 +34,12 @@ write_markdown(readable(table), output.markdown, title=title)
 write_table_provenance(
     output.provenance,
     "table_experts",
-    {"stream": stream, "seeds": snakemake.params.seeds, "scale": snakemake.params.scale},
+    {
+        "stream": stream,
+        "seeds": snakemake.params.seeds,
+        "scale": snakemake.params.scale,
+        "recipes": snakemake.params.recipes,
+    },
     snakemake.params.code,
     [path for path in snakemake.input if path],
 )
