@@ -269,3 +269,12 @@ def test_an_override_changes_only_that_objects_expert_jobs(workflow_copy: Path) 
     assert result.returncode == 0, result.stdout[-3000:]
     counts = {m[1]: int(m[2]) for m in re.finditer(r"^(\w+)\s+(\d+)\s*$", result.stdout, re.M)}
     assert counts["search_gait"] == 2 and counts["train_expert"] == 4  # rect's gaits only
+
+
+@pytest.mark.parametrize(
+    "overlay", sorted(p.name for p in (REPO / "workflow/configs").glob("*.yaml"))
+)
+def test_every_shipped_overlay_merges_into_a_valid_config(overlay: str) -> None:
+    merged = check_config([REPO / "config.yaml", REPO / "workflow/configs" / overlay])
+    for name in merged["expert_overrides"]:
+        assert name in merged["objects"]
