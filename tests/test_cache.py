@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import re
 import shutil
 import time
 from pathlib import Path
@@ -203,8 +204,8 @@ def fresh(tmp_path: Path, name: str = "tree") -> Path:
 
 
 def private(cache: Path, tmp_path: Path) -> Path:
-    """A copy of the shared cache for a drill that replaces entries: a recomputed model zip
-    holds new timestamps, so its entry would no longer match the reference tree's bytes."""
+    """A copy of the shared cache for a drill that damages or replaces entries, so the
+    shared one stays as the reference tree made it for the other drills."""
     return Path(shutil.copytree(cache, tmp_path / "private-cache"))
 
 
@@ -239,8 +240,14 @@ def test_an_altered_entry_is_set_aside_and_recomputed(cached, tmp_path: Path) ->
     stored = entry / "files" / scores
     stored.write_text(stored.read_text().replace("-", "+", 1))  # one character
     directory = fresh(tmp_path)
-    build(directory, TABLE, cache)
+    result = build(directory, TABLE, cache)
     assert same_file(directory, reference, TABLE)
+    # One line on the console names the job, the key, why and where the entry went.
+    assert re.search(
+        rf"cpd cache: distill_replay .*run=0.*: refused cache entry {entry.name} \(.*sha256 "
+        r"differs.*\); moved to \S+/corrupt/",
+        result.stdout,
+    ), result.stdout[-3000:]
     log = (directory / "logs/smoke/distill/ReplayBR/M100/kl/run0.log").read_text()
     assert f"cache entry {entry}: {stored}: sha256 differs" in log and "moved to" in log
     assert (
@@ -324,8 +331,10 @@ def test_a_truncated_cached_model_is_a_miss(cached, tmp_path: Path) -> None:
     stored.write_bytes(stored.read_bytes()[:1000])
     directory = fresh(tmp_path)
     build(directory, EXPERT_SCORES, cache)
-    assert same_file(directory, reference, EXPERT_SCORES)  # model zips hold timestamps
+    assert same_file(directory, reference, EXPERT_SCORES)
     assert "sha256 differs" in (directory / "logs/smoke/train_expert/cube/seed0.log").read_text()
+    # The recomputed expert has the same bytes, so every other job restores: no cascade.
+    assert _restored(directory) == 5  # of 6: two gaits, seed 1, selection, evaluation
 
 
 @pytest.mark.slow

@@ -156,12 +156,19 @@ class OutputCache:
         log.warning("cache entry %s: %s; moved to %s", entry, reason, aside)
         return aside
 
-    def restore(self, key: str, outputs: Mapping[str, Path], names: Mapping[str, str]) -> bool:
+    def restore(
+        self,
+        key: str,
+        outputs: Mapping[str, Path],
+        names: Mapping[str, str],
+        on_refused: Callable[[str, Path], None] | None = None,
+    ) -> bool:
         """Copy a verified entry onto ``outputs`` (by output name, each atomically).
 
         ``names`` maps each output name to its path relative to the results
         directory. An entry that fails :meth:`check` is set aside and counts as
-        a miss. Returns whether outputs were restored.
+        a miss (``on_refused`` hears why and where it went). Returns whether
+        outputs were restored.
         """
         entry = self.entry(key)
         if not (entry / ENTRY_FILE).is_file():
@@ -169,7 +176,9 @@ class OutputCache:
         try:
             record = self.check(entry, names)
         except CacheEntryError as error:
-            self.set_aside(entry, str(error))
+            aside = self.set_aside(entry, str(error))
+            if on_refused is not None:
+                on_refused(str(error), aside)
             return False
         for name, output in outputs.items():
             with atomic_path(output) as tmp:
@@ -316,7 +325,11 @@ def run_cached(job: Any, compute: Callable[[], None]) -> bool:
             "rebuilds it"
         ) from None
     what = " ".join([job.rule, *(f"{k}={v}" for k, v in sorted(wildcards.items()))])
-    if cache.restore(key, outputs, names):
+
+    def refused(reason: str, aside: Path) -> None:
+        _console(f"{what}: refused cache entry {key} ({reason}); moved to {aside}; computing")
+
+    if cache.restore(key, outputs, names, refused):
         _console(f"{what}: restored {len(outputs)} outputs from {cache.entry(key)}")
         return True
     compute()
