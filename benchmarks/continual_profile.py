@@ -6,8 +6,8 @@ steps per object; synthetic transitions, since the training cost depends on the
 data's size, not its values), evaluated with the config's physics and
 ``eval.episodes``. Its wall time is split by timers around the real calls:
 
-- training (``distill``) against a plain torch loop over the same minibatches
-  (the same number of rows, the actor's shape, Adadelta), measured here;
+- training (``distill``) against a plain torch loop over as many minibatches
+  (the same rows, the actor's shape, the run's loss, Adadelta), measured here;
 - evaluation: environment creation, resets, ``stepSimulation``, the env's Python
   around it (``env.step`` minus the physics), policy inference (``predict``), and
   the rest of the rollout loop;
@@ -39,6 +39,7 @@ import cpd.distill.run as run_module
 import cpd.sim.evaluate as evaluate_module
 from cpd.config import Config, load_config
 from cpd.demos.format import Demonstrations, write_demos
+from cpd.distill.losses import ExpertTargets, get_loss
 from cpd.sim import EPISODE_STEPS
 from cpd.sim.bullet import pybullet as p
 from cpd.sim.env import InHandRotationEnv
@@ -123,8 +124,11 @@ def env_step_seconds(object_name: str, physics, steps: int = 500) -> float:
     return seconds
 
 
-def plain_loop_seconds(n_rows: int, obs_dim: int, act_dim: int, batch_size: int) -> float:
-    """A textbook torch loop (nn.Sequential 64-64 tanh, Adadelta, MSE) over ``n_rows`` rows."""
+def plain_loop_seconds(
+    n_rows: int, obs_dim: int, act_dim: int, batch_size: int, loss: str
+) -> float:
+    """A textbook torch loop over ``n_rows`` rows: nn.Sequential 64-64 tanh and a log-std
+    parameter, randperm, index, the run's own loss function, Adadelta."""
     torch.manual_seed(0)
     net = torch.nn.Sequential(
         torch.nn.Linear(obs_dim, 64),
@@ -133,16 +137,21 @@ def plain_loop_seconds(n_rows: int, obs_dim: int, act_dim: int, batch_size: int)
         torch.nn.Tanh(),
         torch.nn.Linear(64, act_dim),
     )
-    optimizer = torch.optim.Adadelta(net.parameters(), lr=1.0)
+    log_std = torch.nn.Parameter(torch.zeros(act_dim))
+    optimizer = torch.optim.Adadelta([*net.parameters(), log_std], lr=1.0)
+    loss_fn = get_loss(loss)
     chunk = min(n_rows, 500_000)
     obs, target = torch.randn(chunk, obs_dim), torch.randn(chunk, act_dim)
+    target_log_std = torch.full_like(target, -1.0)
     start = time.perf_counter()
     done = 0
     while done < n_rows:
         for rows in torch.split(torch.randperm(chunk), batch_size):
-            loss = ((net(obs[rows]) - target[rows]) ** 2).mean()
+            mean = net(obs[rows])
+            expert = ExpertTargets(target[rows], target[rows], target_log_std[rows])
+            value = loss_fn(mean, log_std.expand_as(mean), expert)
             optimizer.zero_grad(set_to_none=True)
-            loss.backward()
+            value.backward()
             optimizer.step()
             done += rows.shape[0]
             if done >= n_rows:
@@ -232,7 +241,11 @@ def main() -> None:
         for strategy in args.strategies:
             r = profile(strategy, config, demo_paths, out)
             plain = plain_loop_seconds(
-                int(r["training rows"]), obs_dim, act_dim, config.distill.batch_size
+                int(r["training rows"]),
+                obs_dim,
+                act_dim,
+                config.distill.batch_size,
+                config.distill.loss,
             )
             floor = r["eval steps"] * step_s + plain
             # Creation and resets include their own physics (the settle of the snapshot).

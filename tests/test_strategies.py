@@ -6,6 +6,12 @@ import numpy as np
 import pytest
 
 from cpd.demos.format import Demonstrations
+from cpd.distill.settings import (
+    BASELINE_STRATEGIES,
+    MEMORYLESS_STRATEGIES,
+    PRIORITISED_STRATEGIES,
+    REPLAY_STRATEGIES,
+)
 from cpd.distill.strategies import (
     RESERVOIR_WEIGHT_FLOOR,
     STRATEGIES,
@@ -256,15 +262,9 @@ def test_protocol_misuse_raises():
 
 
 def test_factory_names_and_errors():
-    assert set(STRATEGIES) == {
-        "Naive",
-        "Cumulative",
-        "Joint",
-        "ReplayBR",
-        "ReplayEX",
-        "ReplayRP",
-        "ReplayRPR",
-    }
+    # The paper's section IV names these; strategies of our own may join the registry.
+    paper = {"Naive", "Cumulative", "Joint", "ReplayBR", "ReplayEX", "ReplayRP", "ReplayRPR"}
+    assert {name for name, cls in STRATEGIES.items() if cls.in_paper} == paper
     assert isinstance(make_strategy("Naive"), Naive)
     assert make_strategy("ReplayRPR", 10, priority="score").priority == "score"
     assert make_strategy("ReplayBR", 10).capacity == 1000
@@ -295,3 +295,16 @@ def test_memory_keeps_the_papers_share_of_a_demonstration(
     """M counts episodes of the paper's 1000-episode demonstration: 10 / 100 / 1000 keep
     1% / 10% / 100% of any demonstration, and never nothing."""
     assert memory_episodes(memory_size, demo_episodes) == kept
+
+
+def test_the_workflows_strategy_lists_derive_from_the_traits():
+    assert REPLAY_STRATEGIES == ("ReplayBR", "ReplayEX", "ReplayRP", "ReplayRPR")
+    assert BASELINE_STRATEGIES == ("Naive", "Cumulative")
+    assert MEMORYLESS_STRATEGIES == ("Naive", "Cumulative", "Joint")
+    assert PRIORITISED_STRATEGIES == ("ReplayRP", "ReplayRPR")
+    for name, cls in STRATEGIES.items():
+        if cls.keeps_memory:  # a replay strategy needs M; the others ignore it
+            with pytest.raises(ValueError, match="memory_size_episodes"):
+                make_strategy(name)
+        else:
+            assert make_strategy(name, 10).memory == ()

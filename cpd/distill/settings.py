@@ -1,16 +1,29 @@
-"""Which distill settings a run depends on: importable without torch or PyBullet, since the
-workflow's rule files read it while Snakemake parses them (every dry run, every cluster job)."""
+"""Which strategies exist and which distill settings a run depends on, from the strategy
+classes' traits (cpd.distill.strategies). Importable without torch or PyBullet: the
+workflow's rule files read it while Snakemake parses them (every dry run, every cluster
+job)."""
 
 from __future__ import annotations
 
 from collections.abc import Mapping
 from typing import Any
 
-MEMORYLESS_STRATEGIES = ("Naive", "Cumulative", "Joint")
+from cpd.distill.strategies import STRATEGIES
+
+MEMORYLESS_STRATEGIES = tuple(n for n, c in STRATEGIES.items() if not c.keeps_memory)
 """Strategies that keep no replay memory, so do not depend on the memory size M."""
 
-PRIORITISED_STRATEGIES = ("ReplayRP", "ReplayRPR")
+PRIORITISED_STRATEGIES = tuple(n for n, c in STRATEGIES.items() if c.ranks_episodes)
 """Strategies that rank episodes by ``distill.priority``; the others ignore it."""
+
+REPLAY_STRATEGIES = tuple(n for n, c in STRATEGIES.items() if c.keeps_memory)
+"""Strategies whose runs live under ``M{M}`` (rule distill_replay)."""
+
+BASELINE_STRATEGIES = tuple(n for n, c in STRATEGIES.items() if c.baseline)
+"""The bounds, computed once for every M (rule distill_baseline)."""
+
+PAPER_REPLAY = tuple(n for n in REPLAY_STRATEGIES if STRATEGIES[n].in_paper)
+"""The replay strategies the paper's findings speak of."""
 
 
 def relevant_distill_settings(strategy: str, section: Mapping[str, Any]) -> dict[str, Any]:

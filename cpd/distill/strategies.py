@@ -36,7 +36,7 @@ from typing import ClassVar, Literal
 import numpy as np
 
 from cpd.config import PAPER_DEMO_EPISODES
-from cpd.demos.format import Demonstrations
+from cpd.demos.record import Demonstrations
 
 Priority = Literal["return", "score"]
 
@@ -189,10 +189,31 @@ class Strategy(ABC):
     (``_commit``)."""
 
     name: ClassVar[str]
+    # Traits, declared once here; the workflow's rules, the schema test, the tables and
+    # the findings derive everything else from them (cpd.distill.settings).
+    keeps_memory: ClassVar[bool] = False
+    """Keeps a replay memory of M episodes, so its runs depend on M (and need one)."""
+    ranks_episodes: ClassVar[bool] = False
+    """Ranks episodes by ``distill.priority``, so its runs depend on that key."""
+    baseline: ClassVar[bool] = False
+    """A bound of the paper's Table II (computed once for every M)."""
+    in_paper: ClassVar[bool] = True
+    """Named by the paper: its findings and its comparison take only these."""
 
     def __init__(self) -> None:
         self.n_experiences = 0  # experiences trained on and committed
         self._pending: Demonstrations | None = None
+
+    @classmethod
+    def build(
+        cls,
+        memory_size_episodes: int | None,
+        episode_length: int,
+        seed: int,
+        priority: Priority,
+    ) -> Strategy:
+        """The strategy from every setting a run has; each class takes what it uses."""
+        return cls()
 
     @property
     def memory(self) -> tuple[MemoryGroup, ...]:
@@ -234,6 +255,7 @@ class Naive(Strategy):
     """Fine-tune on each new experience only: the lower bound (catastrophic forgetting)."""
 
     name = "Naive"
+    baseline = True
 
     def _prepare(self, experience: Demonstrations) -> TrainingData:
         return TrainingData(Transitions.from_demonstrations(experience))
@@ -246,6 +268,7 @@ class Cumulative(Strategy):
     """Train on every experience seen so far, the current one included: the upper bound."""
 
     name = "Cumulative"
+    baseline = True
 
     def __init__(self) -> None:
         super().__init__()
@@ -288,6 +311,20 @@ class Joint(Strategy):
 
 class _BalancedReplay(Strategy):
     """Experience-balanced memory of M*T transitions; trains on current + memory replay."""
+
+    keeps_memory = True
+
+    @classmethod
+    def build(
+        cls,
+        memory_size_episodes: int | None,
+        episode_length: int,
+        seed: int,
+        priority: Priority,
+    ) -> Strategy:
+        if memory_size_episodes is None:
+            raise ValueError(f"strategy {cls.name} needs memory_size_episodes (M, in episodes)")
+        return cls(memory_size_episodes, episode_length, seed)
 
     def __init__(self, memory_size_episodes: int, episode_length: int = 100, seed: int = 0):
         super().__init__()
@@ -360,6 +397,19 @@ class ReplayRP(_BalancedReplay):
     episodes (return by default, task score as an option)."""
 
     name = "ReplayRP"
+    ranks_episodes = True
+
+    @classmethod
+    def build(
+        cls,
+        memory_size_episodes: int | None,
+        episode_length: int,
+        seed: int,
+        priority: Priority,
+    ) -> Strategy:
+        if memory_size_episodes is None:
+            raise ValueError(f"strategy {cls.name} needs memory_size_episodes (M, in episodes)")
+        return cls(memory_size_episodes, episode_length, seed, priority)
 
     def __init__(
         self,
@@ -418,11 +468,4 @@ def make_strategy(
     """
     if name not in STRATEGIES:
         raise ValueError(f"unknown strategy {name!r}; valid strategies: {', '.join(STRATEGIES)}")
-    cls = STRATEGIES[name]
-    if not issubclass(cls, _BalancedReplay):
-        return cls()
-    if memory_size_episodes is None:
-        raise ValueError(f"strategy {name} needs memory_size_episodes (M, in episodes)")
-    if issubclass(cls, ReplayRP):
-        return cls(memory_size_episodes, episode_length, seed, priority)
-    return cls(memory_size_episodes, episode_length, seed)
+    return STRATEGIES[name].build(memory_size_episodes, episode_length, seed, priority)

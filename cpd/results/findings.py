@@ -34,6 +34,7 @@ from cpd.results.paper import load_paper
 from cpd.results.tables import avg_after_experience, forgetting
 
 REPLAY = ("ReplayBR", "ReplayRP", "ReplayRPR", "ReplayEX")
+"""The replay strategies the paper's sentences name, in its Table III's column order."""
 REPRODUCED, NOT_REPRODUCED, INCONCLUSIVE, NOT_MEASURED = (
     "reproduced",
     "not reproduced",

@@ -16,11 +16,14 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
+from cpd.distill.strategies import STRATEGIES as REGISTRY
 from cpd.results import stats
 from cpd.store.provenance import atomic_path
 
-STRATEGIES = ("Naive", "ReplayBR", "ReplayRP", "ReplayRPR", "ReplayEX", "Cumulative")
-"""Strategy names in the column order of the paper's Table III."""
+PAPER_COLUMNS = ("Naive", "ReplayBR", "ReplayRP", "ReplayRPR", "ReplayEX", "Cumulative")
+"""The paper's Table III columns, in its order."""
+STRATEGIES = (*PAPER_COLUMNS, *(n for n in REGISTRY if n not in PAPER_COLUMNS and n != "Joint"))
+"""Table columns: the paper's, then strategies of our own in the registry's order."""
 
 AVG = "Avg"
 EXPERT = "Expert"

@@ -6,7 +6,11 @@ from pathlib import Path
 from types import SimpleNamespace
 
 from cpd.config import Config, expert_recipe, misplaced_target, recipe_label, scale_name
-from cpd.distill.settings import relevant_distill_settings
+from cpd.distill.settings import (
+    BASELINE_STRATEGIES,
+    REPLAY_STRATEGIES,
+    relevant_distill_settings,
+)
 from cpd.plan import shipped_minutes
 from cpd.store.codehash import rule_code
 from cpd.store.provenance import canonical, set_aside_stale, stale_outputs
@@ -48,7 +52,7 @@ wildcard_constraints:
     seed=r"\d+",
     policy=r"[A-Za-z0-9-]+",
     M=r"\d+",
-    loss=r"[a-z_]+",
+    loss=r"[A-Za-z0-9_]+",  # any loss name of the registry (cpd.distill.losses)
     run=r"\d+",
 
 
@@ -161,8 +165,6 @@ def part1_results():
 
 # Naive and Cumulative keep no memory, so their runs live at paths without M and
 # are computed once whatever memory sizes the tables ask for; Joint likewise.
-REPLAY_STRATEGIES = ["ReplayBR", "ReplayEX", "ReplayRP", "ReplayRPR"]
-BASELINE_STRATEGIES = ["Naive", "Cumulative"]
 CPD_RUN_DIR = {
     "replay": result("cpd/{strategy}/M{M}/{loss}/run{run}"),
     "baseline": result("cpd/{strategy}/{loss}/run{run}"),
