@@ -26,6 +26,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import importlib
+import json
 import tempfile
 import time
 from collections import defaultdict
@@ -125,10 +126,17 @@ def env_step_seconds(object_name: str, physics, steps: int = 500) -> float:
 
 
 def plain_loop_seconds(
-    n_rows: int, obs_dim: int, act_dim: int, batch_size: int, loss: str
+    experiences: list[tuple[int, int]],
+    epochs: int,
+    obs_dim: int,
+    act_dim: int,
+    batch_size: int,
+    loss: str,
 ) -> float:
-    """A textbook torch loop over ``n_rows`` rows: nn.Sequential 64-64 tanh and a log-std
-    parameter, randperm, index, the run's own loss function, Adadelta."""
+    """A textbook torch loop over the run's own data sizes: per experience, ``(rows held,
+    rows trained per epoch)``, ``epochs`` epochs of randperm and index into that many rows
+    (cycling where replay trains on more rows than it holds), through an nn.Sequential
+    64-64 tanh with a log-std parameter, the run's loss, Adadelta."""
     torch.manual_seed(0)
     net = torch.nn.Sequential(
         torch.nn.Linear(obs_dim, 64),
@@ -140,26 +148,32 @@ def plain_loop_seconds(
     log_std = torch.nn.Parameter(torch.zeros(act_dim))
     optimizer = torch.optim.Adadelta([*net.parameters(), log_std], lr=1.0)
     loss_fn = get_loss(loss)
-    chunk = min(n_rows, 500_000)
-    obs, target = torch.randn(chunk, obs_dim), torch.randn(chunk, act_dim)
-    target_log_std = torch.full_like(target, -1.0)
-    start = time.perf_counter()
-    done = 0
-    while done < n_rows:
-        for rows in torch.split(torch.randperm(chunk), batch_size):
-            mean = net(obs[rows])
-            expert = ExpertTargets(target[rows], target[rows], target_log_std[rows])
-            value = loss_fn(mean, log_std.expand_as(mean), expert)
-            optimizer.zero_grad(set_to_none=True)
-            value.backward()
-            optimizer.step()
-            done += rows.shape[0]
-            if done >= n_rows:
-                break
-    return time.perf_counter() - start
+    seconds = 0.0
+    for held, per_epoch in experiences:
+        obs, target = torch.randn(held, obs_dim), torch.randn(held, act_dim)
+        target_log_std = torch.full_like(target, -1.0)
+        start = time.perf_counter()
+        for _ in range(epochs):
+            order = torch.cat([torch.randperm(held) for _ in range(-(-per_epoch // held))])
+            for rows in torch.split(order[:per_epoch], batch_size):
+                mean = net(obs[rows])
+                expert = ExpertTargets(target[rows], target[rows], target_log_std[rows])
+                value = loss_fn(mean, log_std.expand_as(mean), expert)
+                optimizer.zero_grad(set_to_none=True)
+                value.backward()
+                optimizer.step()
+        seconds += time.perf_counter() - start
+    return seconds
 
 
-def profile(strategy: str, config, demo_paths: list[Path], out: Path) -> dict[str, float]:
+def data_sizes(run_dir: Path, result) -> list[tuple[int, int]]:
+    """Per experience of a finished run, (rows held: current + memory, rows per epoch)."""
+    held = json.loads((run_dir / "meta.json").read_text())["training_transitions"]
+    per_epoch = [r.samples for r in result.train_log if r.epoch == 1]
+    return [(h["current"] + h["memory"], n) for h, n in zip(held, per_epoch, strict=True)]
+
+
+def profile(strategy: str, config, demo_paths: list[Path], out: Path) -> dict:
     clocks = Clocks()
     with contextlib.ExitStack() as stack:
         stack.enter_context(clocks.wrap(run_module, "distill", "training"))
@@ -192,11 +206,10 @@ def profile(strategy: str, config, demo_paths: list[Path], out: Path) -> dict[st
         )
         wall = time.perf_counter() - start
     s = clocks.seconds
-    rows = sum(r.samples for r in result.train_log)
     return {
         "wall": wall,
         "training": s["training"],
-        "training rows": rows,
+        "data sizes": data_sizes(out / strategy, result),
         "evaluation": s["evaluation"],
         "env creation": s["env creation"],
         "resets": s["resets"],
@@ -241,7 +254,8 @@ def main() -> None:
         for strategy in args.strategies:
             r = profile(strategy, config, demo_paths, out)
             plain = plain_loop_seconds(
-                int(r["training rows"]),
+                r["data sizes"],
+                config.distill.epochs,
                 obs_dim,
                 act_dim,
                 config.distill.batch_size,

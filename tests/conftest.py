@@ -78,9 +78,18 @@ def snakemake(
 
 
 @pytest.fixture(scope="session")
-def smoke_tree(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """A workflow copy on which the smoke config has built every result (read-only use)."""
+def smoke_cache(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The output cache that ``smoke_tree`` fills as it computes (the cache drills' too)."""
+    return tmp_path_factory.mktemp("smoke-cache")
+
+
+@pytest.fixture(scope="session")
+def smoke_tree(tmp_path_factory: pytest.TempPathFactory, smoke_cache: Path) -> Path:
+    """A workflow copy on which the smoke config has built every result (read-only use),
+    computed into the empty ``smoke_cache``: one smoke build serves both."""
     directory = copy_workflow(tmp_path_factory.mktemp("smoke"))
-    result = snakemake(directory, "-j2", MANIFEST, "--configfile", SMOKE, timeout=1500)
+    result = snakemake(
+        directory, "-j2", MANIFEST, "--configfile", SMOKE, timeout=1500, cache=smoke_cache
+    )
     assert result.returncode == 0, result.stdout[-5000:]
     return directory

@@ -188,13 +188,10 @@ def entry_of(cache: Path, reference: Path, output: str) -> Path:
 
 
 @pytest.fixture(scope="module")
-def cached(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
-    """(a finished smoke table computed into a fresh cache, that cache)."""
-    cache = tmp_path_factory.mktemp("cache")
-    directory = copy_workflow(tmp_path_factory.mktemp("reference"))
-    build(directory, TABLE, cache)
-    assert _restored(directory) == 0
-    return directory, cache
+def cached(smoke_tree: Path, smoke_cache: Path) -> tuple[Path, Path]:
+    """(the finished smoke tree, computed into a fresh cache; that cache), read-only."""
+    assert _restored(smoke_tree) == 0
+    return smoke_tree, smoke_cache
 
 
 def fresh(tmp_path: Path, name: str = "tree") -> Path:
