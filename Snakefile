@@ -60,7 +60,8 @@ if workflow.is_main_process:
         for stale in stale_outputs(made_from_as_recorded(made_from())):
             logger.warning(
                 f"{stale}: made from inputs that are gone; a real run would move it to "
-                f"{stale}.stale and rebuild it (this dry run changed nothing)"
+                f"{stale}.stale and rebuild it (this dry run changed nothing and does not "
+                "plan that rebuild)"
             )
     else:
         for stale in set_aside_stale(made_from_as_recorded(made_from())):

@@ -24,6 +24,8 @@ from pathlib import Path
 SHIPPED = Path(__file__).resolve().parent / "data" / "job_minutes.csv"
 _JOB = re.compile(r"^(?:local)?rule (\w+):")
 _BENCHMARK = re.compile(r"^\s+benchmark: (\S+)")
+STALE = "made from inputs that are gone; a real run would move it"
+"""How the Snakefile's dry run names an output a real run would set aside."""
 
 
 @dataclass(frozen=True)
@@ -163,4 +165,11 @@ def plan(arguments: Sequence[str], root: Path, scale: str) -> str:
     if result.returncode != 0:
         raise ValueError(f"snakemake -n failed:\n{output[-3000:]}")
     costs = estimate(planned_jobs(output), root, shipped_minutes(scale))
-    return render(costs, _cores(arguments), "snakemake " + " ".join(arguments))
+    text = render(costs, _cores(arguments), "snakemake " + " ".join(arguments))
+    stale = [line.split(": made from", 1)[0] for line in output.splitlines() if STALE in line]
+    if stale:
+        text += (
+            f"\nnot priced: {len(stale)} stale output(s) a real run would set aside and "
+            f"rebuild, with what they need: {', '.join(stale)}"
+        )
+    return text

@@ -131,7 +131,8 @@ def test_a_table_whose_runs_are_gone_is_rebuilt(reference: Path, tmp_path: Path)
     directory = clone(reference, tmp_path)
     shutil.rmtree(directory / SMOKE_RESULTS / "cpd")
     dry = snakemake(directory, "-n", TABLE, "--configfile", DRILL)
-    assert "Nothing to be done" not in dry.stdout and "distill_replay" in dry.stdout
+    assert f"{TABLE}: made from inputs that are gone; a real run would move it" in dry.stdout
+    assert (directory / TABLE).is_file()  # the dry run moved nothing
     result = build(directory)
     assert result.returncode == 0, result.stdout[-4000:]
     assert_same_table(directory, reference)

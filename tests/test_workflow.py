@@ -251,6 +251,8 @@ def test_a_dry_run_and_cpd_plan_change_nothing_but_say_what_is_stale(
         check=False,
     )
     assert plan.returncode == 0, plan.stderr
+    assert "stale output(s) a real run would set aside and rebuild" in plan.stdout
+    assert TABLE in plan.stdout.rsplit("not priced:", 1)[1]
     assert _snapshot(tree) == before
     assert not list(tree.rglob("*.stale"))
 
