@@ -111,7 +111,7 @@ def test_smoke_builds_every_result_with_provenance(smoke_tree: Path) -> None:
     assert [row.split(",")[0] for row in table[1:]] == [*config["objects"], "Avg"]
 
     experts = (results / "tables" / "experts.csv").read_text().splitlines()
-    assert experts[0].startswith("object,seed,steps,score,score_std,score_reference,")
+    assert experts[0].startswith("object,recipe,seed,steps,score,score_std,score_reference,")
     assert [row.split(",")[0] for row in experts[1:]] == config["objects"]
     comparison = (results / "tables" / "paper_comparison.md").read_text()
     assert "| Expert, reference physics |" in comparison
@@ -260,14 +260,8 @@ def test_a_dry_run_and_cpd_plan_change_nothing_but_say_what_is_stale(
 def test_parsing_the_workflow_imports_nothing_heavy() -> None:
     """Every dry run and cluster job parses the rule files: their imports stay light."""
     files = [REPO / "Snakefile", *sorted((REPO / "workflow/rules").glob("*.smk"))]
-    imports = sorted(
-        {
-            line
-            for path in files
-            for line in path.read_text().splitlines()
-            if re.match(r"^(from \S+ import .+|import \S+)$", line)
-        }
-    )
+    statement = re.compile(r"^(?:from \S+ import (?:\([^)]*\)|.+)|import \S+)$", re.M)
+    imports = sorted({m[0] for path in files for m in statement.finditer(path.read_text())})
     heavy = ("torch", "stable_baselines3", "gymnasium", "h5py", "matplotlib", "pybullet")
     code = "\n".join([*imports, "import sys", f"print([m for m in {heavy!r} if m in sys.modules])"])
     result = subprocess.run(
@@ -284,16 +278,15 @@ def test_a_recomputed_expert_and_continual_run_give_the_same_bytes(
     cache entry recomputes its job and every job below it restores."""
     tree = tmp_path / "tree"
     shutil.copytree(smoke_tree, tree, symlinks=True)
-    jobs = {
-        f"{SMOKE_RESULTS}/experts/cube/seed0": "meta.json",
+    jobs = {  # the run first: forcing the expert first would make the run's inputs newer
         f"{SMOKE_RESULTS}/cpd/Naive/kl/run0": "scores.csv",
+        f"{SMOKE_RESULTS}/experts/cube/seed0": "meta.json",
     }
     shutil.rmtree(tree / f"{SMOKE_RESULTS}/experts/cube/seed0.ckpt")  # a fresh training
-    targets = [f"{job}/{output}" for job, output in jobs.items()]
-    result = snakemake(tree, "-j2", "--force", *targets, "--configfile", SMOKE, timeout=900)
-    assert result.returncode == 0, result.stdout[-3000:]
-    assert result.stdout.count("localrule ") == 2, result.stdout[-3000:]
-    for job in jobs:
+    for job, output in jobs.items():
+        result = snakemake(tree, "-j2", "--force", f"{job}/{output}", "--configfile", SMOKE)
+        assert result.returncode == 0, result.stdout[-3000:]
+        assert result.stdout.count("localrule ") == 1, result.stdout[-3000:]
         compared = [p for p in (smoke_tree / job).iterdir() if p.name != "timing.json"]
         assert len(compared) >= 4
         for before in compared:

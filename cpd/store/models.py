@@ -3,15 +3,18 @@
 SB3 stamps three members of its zip (``data``, ``_stable_baselines3_version``,
 ``system_info.txt``) with the wall clock, so the same weights saved twice differ
 in their bytes, and every job downstream of a recomputed model would miss the
-output cache; it also pickles two wall-clock attributes (:data:`VOLATILE`).
-Here those are left out and every member gets the zip format's earliest date,
-in SB3's member order, so equal weights give equal files.
+output cache; it also pickles two wall-clock attributes (:data:`VOLATILE`) and
+writes the memory addresses of class attributes into the reprs of its ``data``
+member. Here the attributes are left out, the addresses dropped and every member
+gets the zip format's earliest date, in SB3's member order, so equal weights give
+equal files in any process.
 """
 
 from __future__ import annotations
 
 import io
 import os
+import re
 import zipfile
 from typing import Any
 
@@ -20,20 +23,28 @@ from cpd.store.provenance import atomic_path
 ZIP_EPOCH = (1980, 1, 1, 0, 0, 0)
 """The earliest date a zip member can carry; torch's own members use it too."""
 
+ADDRESS = re.compile(rb" at 0x[0-9a-f]+")
+"""A memory address in a repr: SB3's ``data`` member describes each class attribute by its
+repr beside the pickle it loads from, and those reprs name where the process put it."""
+
 VOLATILE = ("start_time", "ep_info_buffer")
 """Attributes SB3 would pickle into ``data`` that hold wall-clock times (``learn``'s start;
 the Monitor's episode times): logging only, so a loaded model trains the same without."""
 
 
 def normalized_zip(data: bytes) -> bytes:
-    """``data`` (a zip archive) with every member's date set to :data:`ZIP_EPOCH`."""
+    """``data`` (an SB3 zip archive) with every member's date set to :data:`ZIP_EPOCH` and
+    the memory addresses of its ``data`` member's reprs removed."""
     out = io.BytesIO()
     with zipfile.ZipFile(io.BytesIO(data)) as source, zipfile.ZipFile(out, "w") as target:
         for member in source.infolist():
             fixed = zipfile.ZipInfo(member.filename, date_time=ZIP_EPOCH)
             fixed.compress_type = member.compress_type
             fixed.external_attr = member.external_attr
-            target.writestr(fixed, source.read(member))
+            content = source.read(member)
+            if member.filename == "data":  # JSON; the reprs are informative only
+                content = ADDRESS.sub(b"", content)
+            target.writestr(fixed, content)
     return out.getvalue()
 
 
