@@ -331,7 +331,8 @@ def test_a_truncated_cached_model_is_a_miss(cached, tmp_path: Path) -> None:
     assert same_file(directory, reference, EXPERT_SCORES)
     assert "sha256 differs" in (directory / "logs/smoke/train_expert/cube/seed0.log").read_text()
     # The recomputed expert has the same bytes, so every other job restores: no cascade.
-    assert _restored(directory) == 5  # of 6: two gaits, seed 1, selection, evaluation
+    # (the selection is not cached: it is cheap): two gaits, seed 1 and the evaluation.
+    assert _restored(directory) == 4
 
 
 @pytest.mark.slow
