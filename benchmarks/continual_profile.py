@@ -35,6 +35,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from distill_speed import plain_actor  # benchmarks/, beside this script
 
 import cpd.distill.run as run_module
 import cpd.sim.evaluate as evaluate_module
@@ -137,14 +138,7 @@ def plain_loop_seconds(
     rows trained per epoch)``, ``epochs`` epochs of randperm and index into that many rows
     (cycling where replay trains on more rows than it holds), through an nn.Sequential
     64-64 tanh with a log-std parameter, the run's loss, Adadelta."""
-    torch.manual_seed(0)
-    net = torch.nn.Sequential(
-        torch.nn.Linear(obs_dim, 64),
-        torch.nn.Tanh(),
-        torch.nn.Linear(64, 64),
-        torch.nn.Tanh(),
-        torch.nn.Linear(64, act_dim),
-    )
+    net = plain_actor(obs_dim, act_dim)
     log_std = torch.nn.Parameter(torch.zeros(act_dim))
     optimizer = torch.optim.Adadelta([*net.parameters(), log_std], lr=1.0)
     loss_fn = get_loss(loss)

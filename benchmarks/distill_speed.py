@@ -43,16 +43,21 @@ def cpd_samples_per_s(data: Transitions, epochs: int) -> float:
     return epochs * data.n_transitions / (time.perf_counter() - start)
 
 
-def plain_samples_per_s(data: Transitions, epochs: int) -> float:
-    """Throughput of the textbook loop: an nn.Sequential, randperm, index, step."""
+def plain_actor(obs_dim: int = OBS_DIM, act_dim: int = ACT_DIM) -> torch.nn.Sequential:
+    """The experts' actor shape as a bare nn.Sequential: obs -> [64, 64] tanh -> actions."""
     torch.manual_seed(0)
-    net = torch.nn.Sequential(
-        torch.nn.Linear(OBS_DIM, 64),
+    return torch.nn.Sequential(
+        torch.nn.Linear(obs_dim, 64),
         torch.nn.Tanh(),
         torch.nn.Linear(64, 64),
         torch.nn.Tanh(),
-        torch.nn.Linear(64, ACT_DIM),
+        torch.nn.Linear(64, act_dim),
     )
+
+
+def plain_samples_per_s(data: Transitions, epochs: int) -> float:
+    """Throughput of the textbook loop: an nn.Sequential, randperm, index, step."""
+    net = plain_actor()
     optimizer = torch.optim.Adadelta(net.parameters(), lr=1.0)
     obs = torch.from_numpy(data.obs)
     actions = torch.from_numpy(data.actions)

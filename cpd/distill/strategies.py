@@ -324,7 +324,8 @@ class _BalancedReplay(Strategy):
     ) -> Strategy:
         if memory_size_episodes is None:
             raise ValueError(f"strategy {cls.name} needs memory_size_episodes (M, in episodes)")
-        return cls(memory_size_episodes, episode_length, seed)
+        ranking = (priority,) if cls.ranks_episodes else ()
+        return cls(memory_size_episodes, episode_length, seed, *ranking)
 
     def __init__(self, memory_size_episodes: int, episode_length: int = 100, seed: int = 0):
         super().__init__()
@@ -398,18 +399,6 @@ class ReplayRP(_BalancedReplay):
 
     name = "ReplayRP"
     ranks_episodes = True
-
-    @classmethod
-    def build(
-        cls,
-        memory_size_episodes: int | None,
-        episode_length: int,
-        seed: int,
-        priority: Priority,
-    ) -> Strategy:
-        if memory_size_episodes is None:
-            raise ValueError(f"strategy {cls.name} needs memory_size_episodes (M, in episodes)")
-        return cls(memory_size_episodes, episode_length, seed, priority)
 
     def __init__(
         self,
