@@ -173,12 +173,22 @@ def build(directory: Path, target: str, cache: Path | str, *configs: str, env=No
 
 
 def entry_of(cache: Path, reference: Path, output: str) -> Path:
-    """The cache entry holding the reference tree's ``output`` (relative to results_dir)."""
+    """The cache entry the reference tree stored its ``output`` (relative to results_dir) in.
+
+    Equal bytes may sit in several entries (other tests' keys), so the entry is the one
+    the reference tree's own logs name."""
     digest = hashlib.sha256((reference / SMOKE_RESULTS / output).read_bytes()).hexdigest()
+    named = {
+        Path(line.rsplit(" ", 1)[-1]).name
+        for log in (reference / "logs").rglob("*.log")
+        for line in log.read_text().splitlines()
+        if "as cache entry " in line
+    }
     found = [
         marker.parent
         for marker in cache.glob("*/*/entry.json")
-        if any(
+        if marker.parent.name in named
+        and any(
             f["path"] == output and f["sha256"] == digest
             for f in json.loads(marker.read_text())["files"].values()
         )
