@@ -87,6 +87,13 @@ memory_sizes: [10, 100, 1000]
 losses: [mse, nll, kl]
 runs: 3
 
+# Each expert seed keeps its 3 best checkpoints by training evaluation; selection
+# re-scores them on 10 episodes of its own and keeps the best in-hand score
+# (docs/design.md, "Selection on fresh episodes").
+selection:
+  top_k: 3
+  episodes: 10
+
 eval:
   episodes: 5
   seed: 0

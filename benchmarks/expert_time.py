@@ -64,6 +64,7 @@ def main() -> None:
             out / "evaluations.csv",
             out / "meta.json",
             out / "timing.json",
+            out / "top.zip",
         )
         provenance = make_provenance("train_expert", {"ppo": dataclasses.asdict(ppo)}, "probe")
         profile = cProfile.Profile(time.process_time)

@@ -437,6 +437,14 @@ class DistillConfig(_Section):
 
 
 @dataclass(frozen=True)
+class SelectionConfig(_Section):
+    """Choosing each object's expert: re-scoring the best checkpoints on fresh starts."""
+
+    top_k: int  # checkpoints per seed, by training evaluation
+    episodes: int  # selection episodes per checkpoint
+
+
+@dataclass(frozen=True)
 class EvalConfig(_Section):
     """Deterministic evaluation of students and experts on every object."""
 
@@ -465,6 +473,7 @@ class Config:
     unseen_objects: tuple[str, ...]
     runs: int
     eval: EvalConfig
+    selection: SelectionConfig
     expert_overrides: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
 
     @classmethod
@@ -488,6 +497,7 @@ class Config:
             unseen_objects=tuple(data["unseen_objects"]),
             runs=int(data["runs"]),
             eval=EvalConfig.from_dict(data["eval"]),
+            selection=SelectionConfig.from_dict(data["selection"]),
             expert_overrides=copy.deepcopy(dict(data.get("expert_overrides", {}))),
         )
 

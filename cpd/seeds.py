@@ -17,6 +17,9 @@ episodes (common random numbers). Every seed is a 32-bit word drawn from
 - gait search of expert seed ``s`` (``cpd.experts.gait``): CMA-ES ``s + 1``, the
   generations' starts a NumPy generator seeded ``s``, the checks' starts
   ``derive_seed(s, 5)``, so a gait is never chosen on the experts' evaluation episodes.
+- selection among an object's expert checkpoints and seeds (``cpd.experts.select``):
+  ``derive_seed(eval.seed, 6)``, one set of starts for every candidate, apart from the
+  experts' evaluation episodes and the demonstrations' starts (``demos.seed + k``).
 """
 
 from __future__ import annotations
@@ -25,6 +28,7 @@ import numpy as np
 
 # Stream 3 (per-row evaluation seeds) is retired: every row uses the expert stream.
 STUDENT_STREAM, STRATEGY_STREAM, TRAINER_STREAM, EXPERT_STREAM, GAIT_CHECK_STREAM = 0, 1, 2, 4, 5
+SELECTION_STREAM = 6
 
 
 def derive_seed(entropy: int, *key: int) -> int:
@@ -35,3 +39,8 @@ def derive_seed(entropy: int, *key: int) -> int:
 def expert_evaluation_seed(eval_seed: int) -> int:
     """The evaluation seed of every expert (reference row of the tables)."""
     return derive_seed(eval_seed, EXPERT_STREAM)
+
+
+def selection_seed(eval_seed: int) -> int:
+    """The seed of the selection episodes, shared by every candidate of every object."""
+    return derive_seed(eval_seed, SELECTION_STREAM)

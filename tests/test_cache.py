@@ -354,7 +354,7 @@ def test_a_model_stored_corrupt_is_named_with_its_entry_then_rebuilt(
     reference, shared = cached
     cache = private(shared, tmp_path)
     selection = reference / SMOKE_RESULTS / "experts/cube/selected.json"
-    model = f"experts/cube/seed{json.loads(selection.read_text())['seed']}/best_model.zip"
+    model = f"experts/cube/seed{json.loads(selection.read_text())['seed']}/top_models.zip"
     entry = entry_of(cache, reference, model)
     record = json.loads((entry / "entry.json").read_text())
     stored = entry / "files" / model

@@ -245,7 +245,14 @@ def train(directory: Path) -> Any:
         ExpertFiles(
             *(
                 directory / name
-                for name in ("best.zip", "final.zip", "evaluations.csv", "meta.json", "timing.json")
+                for name in (
+                    "best.zip",
+                    "final.zip",
+                    "evaluations.csv",
+                    "meta.json",
+                    "timing.json",
+                    "top.zip",
+                )
             )
         ),
         directory / "seed0.ckpt",

@@ -244,7 +244,8 @@ def test_expert_scores(tmp_path: Path) -> None:
     lines = (tmp_path / "scores.csv").read_text().splitlines()
     assert lines[0] == (
         "object,episode,reset_seed,return,score,length,return_reference,score_reference,"
-        "upright_score,upright_score_reference,score_paper_physics,upright_score_paper_physics"
+        "upright_score,upright_score_reference,score_paper_physics,upright_score_paper_physics,"
+        "in_hand_score,in_hand_score_reference"
     )
     assert len(lines) == 3
     assert read_expert_score(tmp_path / "scores.csv") == pytest.approx(stats.mean_score)
@@ -253,6 +254,10 @@ def test_expert_scores(tmp_path: Path) -> None:
     )
     assert read_expert_score(tmp_path / "scores.csv", "upright_score_reference") == pytest.approx(
         float(reference.upright_scores.mean())
+    )
+    in_hand = np.minimum(reference.scores, reference.upright_scores)
+    assert read_expert_score(tmp_path / "scores.csv", "in_hand_score_reference") == pytest.approx(
+        float(in_hand.mean()), abs=1e-4
     )
 
 

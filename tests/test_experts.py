@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import hashlib
 import json
 import zipfile
 from dataclasses import replace
@@ -23,9 +24,18 @@ from cpd.experts.checkpoints import (
     read_evaluations,
     write_evaluations,
 )
-from cpd.experts.select import load_expert, select_expert
+from cpd.experts.select import (
+    Candidate,
+    check_starts_apart,
+    choose,
+    chosen_sha256,
+    load_expert,
+    select_expert,
+)
+from cpd.experts.top import load_model_bytes, ranked, read_archive
 from cpd.experts.train import ExpertFiles, train_expert
-from cpd.sim.evaluate import episode_seeds, make_env, run_episodes
+from cpd.seeds import SELECTION_STREAM, derive_seed, selection_seed
+from cpd.sim.evaluate import episode_seeds, evaluate_policy, make_env, run_episodes
 from cpd.store.provenance import make_provenance
 
 # One rollout = one 100-step episode, so resuming after a rollout is exact.
@@ -61,6 +71,7 @@ class KillAfter(BaseCallback):
 def files_in(directory: Path) -> ExpertFiles:
     return ExpertFiles(
         best_model=directory / "best_model.zip",
+        top_models=directory / "top_models.zip",
         final_model=directory / "final_model.zip",
         evaluations=directory / "evaluations.csv",
         meta=directory / "meta.json",
@@ -88,6 +99,7 @@ def train(
         directory / "out.ckpt",
         provenance,
         callback=callback,
+        top_k=2,
     )
 
 
@@ -113,6 +125,12 @@ def test_tiny_training_writes_every_output(tmp_path: Path) -> None:
     assert model.observation_space.shape == (262,) and model.num_timesteps == 300
     assert model.learning_rate == 1e-3 and model.batch_size == 100
     assert load_expert(files.best_model).num_timesteps == result.best_step
+    # The two best by training return, best first; the first is best_model.zip.
+    kept = read_archive(files.top_models)
+    curve = read_evaluations(files.evaluations)
+    assert [m.steps for m, _ in kept] == [e.steps for e in ranked(curve, 2)]
+    assert kept[0][1] == files.best_model.read_bytes()
+    assert kept[0][0].training_return == pytest.approx(best.mean_return)
     # The last checkpoint stays until a later attempt replaces it: a job killed
     # after writing its outputs but before Snakemake recorded them resumes here.
     pointer = json.loads((tmp_path / "out.ckpt" / "latest.json").read_text())
@@ -145,6 +163,8 @@ def test_killed_training_resumes_from_its_checkpoint(tmp_path: Path, object_name
     # the uninterrupted one.
     straight = run(tmp_path / "straight")
     assert straight.final_return == resumed.final_return
+    top = "out/top_models.zip"
+    assert (tmp_path / "killed" / top).read_bytes() == (tmp_path / "straight" / top).read_bytes()
     for a, b in zip(
         actor_weights(tmp_path / "killed" / "out" / "final_model.zip"),
         actor_weights(tmp_path / "straight" / "out" / "final_model.zip"),
@@ -190,9 +210,9 @@ def test_checkpoint_of_other_settings_is_not_resumed(tmp_path: Path) -> None:
         num_timesteps=100,
         evaluations=[Evaluation(100, 1.0, 2.0, 0.0, 0.0)],
     )
-    Checkpoints(tmp_path, "settings-a").save(FakeModel(), state, best_model=None)
+    Checkpoints(tmp_path, "settings-a").save(FakeModel(), state, top_dir=None)
     state = replace(state, num_timesteps=200)
-    step_dir = Checkpoints(tmp_path, "settings-a").save(FakeModel(), state, best_model=None)
+    step_dir = Checkpoints(tmp_path, "settings-a").save(FakeModel(), state, top_dir=None)
     assert [p.name for p in tmp_path.glob("step*")] == [step_dir.name]
     latest = Checkpoints(tmp_path, "settings-a").latest()
     assert latest is not None and latest[1].num_timesteps == 200
@@ -211,32 +231,45 @@ def test_evaluations_roundtrip(tmp_path: Path) -> None:
     assert read_evaluations(tmp_path / "e.csv") == evaluations
 
 
-def test_selection_takes_the_best_return_lowest_seed_on_ties(tmp_path: Path) -> None:
-    metas, models = {}, {}
-    for seed, best_return in ((0, 10.0), (1, 30.0), (2, 30.0)):
-        metas[seed] = tmp_path / f"meta{seed}.json"
-        metas[seed].write_text(
-            json.dumps(
-                {
-                    "result": {
-                        "best_step": 100,
-                        "best_return": best_return,
-                        "best_score": best_return / 10,
-                        "final_return": 0.0,
-                        "final_score": 0.0,
-                    }
-                }
-            )
-        )
-        models[seed] = tmp_path / f"model{seed}.zip"
-        models[seed].write_bytes(bytes([seed]))
-    selection = select_expert("cube", metas, models)
-    assert selection.seed == 1
-    figures = selection.to_dict()
-    assert [c["seed"] for c in figures["candidates"]] == [0, 1, 2]
-    assert figures["candidates"][2]["best_score"] == pytest.approx(3.0)
-    assert len({c["model_sha256"] for c in figures["candidates"]}) == 3
-    np.testing.assert_equal(figures["object"], "cube")
+def _candidate(seed: int, steps: int, in_hand: float) -> Candidate:
+    return Candidate(seed, steps, 0.0, 0.0, in_hand + 5, in_hand + 1, in_hand, f"{seed}-{steps}")
+
+
+def test_selection_takes_the_best_in_hand_score_then_lower_seed_then_earlier_step() -> None:
+    pool = [_candidate(0, 200, 10.0), _candidate(1, 300, 30.0), _candidate(1, 100, 30.0)]
+    assert (choose(pool).seed, choose(pool).steps) == (1, 100)
+    pool.append(_candidate(0, 400, 30.0))
+    assert (choose(pool).seed, choose(pool).steps) == (0, 400)
+    with pytest.raises(ValueError, match="no candidate"):
+        choose([])
+
+
+def test_selection_starts_are_apart_from_evaluation_and_demo_starts() -> None:
+    check_starts_apart(0, 10, 5, range(0, 500))
+    first = episode_seeds(derive_seed(0, SELECTION_STREAM), 1)[0]
+    with pytest.raises(ValueError, match="also evaluation or demo starts"):
+        check_starts_apart(0, 10, 5, range(first, first + 1))
+
+
+@pytest.mark.slow
+def test_selection_rescores_every_kept_checkpoint_of_every_seed(tmp_path: Path) -> None:
+    """Real tiny experts, each seed's two kept checkpoints re-scored on 10 fresh episodes."""
+    tops = {}
+    for seed in (0, 1):
+        train(tmp_path / f"s{seed}", seed=seed)
+        tops[seed] = tmp_path / f"s{seed}" / "out" / "top_models.zip"
+    physics = tiny_config(physics={"init_noise": 0.02}).physics
+    selection, model = select_expert("cube", tops, physics, 10, eval_seed=0)
+    assert [(c.seed, c.steps) for c in selection.candidates] == [
+        (seed, kept.steps) for seed in (0, 1) for kept, _ in read_archive(tops[seed])
+    ]
+    assert selection.chosen == choose(selection.candidates) and selection.episodes == 10
+    assert hashlib.sha256(model).hexdigest() == chosen_sha256(selection.to_dict())
+    stats = evaluate_policy(load_model_bytes(model), "cube", physics, 10, selection_seed(0))
+    assert selection.chosen.in_hand_score == pytest.approx(float(stats.in_hand_scores.mean()))
+    assert all(c.in_hand_score <= c.score + 1e-9 for c in selection.candidates)
+    again, _ = select_expert("cube", tops, physics, 10, eval_seed=0)
+    assert again == selection
 
 
 class ConstantPolicy:

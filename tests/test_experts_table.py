@@ -26,7 +26,7 @@ def test_row_reads_selection_both_physics_and_every_seeds_time(tmp_path: Path) -
         tmp_path / "scores.csv",
         "cube",
         _stats([100.0, 140.0]),
-        _stats([60.0, 80.0], upright=[60.0, 20.0]),
+        _stats([60.0, 80.0], upright=[70.0, 20.0]),
         seed=0,
         paper=_stats([50.0, 30.0]),
     )
@@ -43,7 +43,8 @@ def test_row_reads_selection_both_physics_and_every_seeds_time(tmp_path: Path) -
     assert (row.seed, row.steps) == (1, 2000)
     assert (row.score, row.score_std) == (120.0, 20.0)
     assert (row.score_reference, row.score_reference_std) == (70.0, 10.0)
-    assert row.upright_reference == 40.0 and row.score_paper_physics == 40.0
+    # In hand: min(score, upright) per episode, so episode 0's 70 upright counts as its 60.
+    assert row.in_hand_reference == 40.0 and row.score_paper_physics == 40.0
     assert row.reference_over_paper == pytest.approx(70 / 192)
     assert (row.wall_min, row.wall_min_all_seeds) == (20.0, 30.0)
     assert list(experts_table([row])["object"]) == ["cube"]

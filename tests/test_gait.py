@@ -141,7 +141,10 @@ def test_a_residual_expert_trains_from_its_gait(tmp_path: Path) -> None:
     out = tmp_path / "expert"
     out.mkdir()
     expert = ExpertFiles(
-        *(out / name for name in ("best.zip", "final.zip", "evals.csv", "m.json", "t.json"))
+        *(
+            out / name
+            for name in ("best.zip", "final.zip", "evals.csv", "m.json", "t.json", "top.zip")
+        )
     )
     provenance = make_provenance("train_expert", {"x": 1}, "code", 0, [files.gait])
     result = train_expert(

@@ -146,15 +146,15 @@ class Checkpoints:
             state: TrainingState = pickle.load(handle)
         return step_dir, state
 
-    def save(self, model: PPO, state: TrainingState, best_model: Path | None) -> Path:
-        """Write model, state and the best model so far as the newest checkpoint."""
+    def save(self, model: PPO, state: TrainingState, top_dir: Path | None) -> Path:
+        """Write model, state and the best models so far (``top_dir``) as the newest checkpoint."""
         step_dir = self.directory / f"step{state.num_timesteps:012d}"
         partial = self.directory / f".{step_dir.name}.partial"
         shutil.rmtree(partial, ignore_errors=True)
         partial.mkdir(parents=True)
         save_model(model, partial / "model.zip")
-        if best_model is not None:
-            shutil.copyfile(best_model, partial / "best_model.zip")
+        if top_dir is not None and top_dir.is_dir():
+            shutil.copytree(top_dir, partial / "top")
         with open(partial / "state.pkl", "wb") as handle:
             pickle.dump(state, handle)
         shutil.rmtree(step_dir, ignore_errors=True)

@@ -36,13 +36,17 @@ EXPERT_SCORE_COLUMNS = (
     "upright_score_reference",
     "score_paper_physics",
     "upright_score_paper_physics",
+    "in_hand_score",
+    "in_hand_score_reference",
 )
 """Columns of an expert's ``scores.csv``: one row per evaluation episode, scores in degrees;
 ``*_reference``: the same episode at the reference physics (:meth:`PhysicsConfig.reference`,
 substep 0.0004 s); ``*_paper_physics``: at the paper's substep, 0.0002 s
 (:meth:`PhysicsConfig.paper_physics`);
 ``upright_*``: the yaw earned while the object stayed upright (``cpd.sim.reward``), which a
-tumble cannot earn. Selection and the paper's tables use ``score``."""
+tumble cannot earn; ``in_hand_*``: min(score, upright score), the episode's yaw earned held
+upright, never more than it turned (``EpisodeStats.in_hand_scores``). The paper's tables use
+``score``, selection the in-hand score of episodes of its own."""
 
 
 def evaluate_expert(
@@ -91,6 +95,8 @@ def write_expert_scores(
             "upright_score_reference": format_score(reference.upright_scores[k]),
             "score_paper_physics": format_score(paper.scores[k]),
             "upright_score_paper_physics": format_score(paper.upright_scores[k]),
+            "in_hand_score": format_score(stats.in_hand_scores[k]),
+            "in_hand_score_reference": format_score(reference.in_hand_scores[k]),
         }
         for k in range(n_episodes)
     ]

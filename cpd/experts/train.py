@@ -48,6 +48,7 @@ from cpd.experts.checkpoints import (
 )
 from cpd.experts.gait import Gait
 from cpd.experts.residual import ResidualGaitPolicy, residual_policy_kwargs
+from cpd.experts.top import TopModels
 from cpd.sim.evaluate import make_env, run_episodes
 from cpd.store.codehash import environment
 from cpd.store.models import save_model
@@ -65,6 +66,7 @@ class ExpertFiles:
     evaluations: Path
     meta: Path
     timing: Path  # wall time and rate: apart from meta.json, which selection hashes
+    top_models: Path  # the k best by training evaluation, for selection to re-score
 
 
 @dataclass(frozen=True)
@@ -100,7 +102,7 @@ class _ExpertCallback(BaseCallback):
         checkpoints: Checkpoints,
         evaluate: _Evaluator,
         ppo: PPOConfig,
-        best_path: Path,
+        top: TopModels,
         progress_interval_s: float,
     ) -> None:
         super().__init__()
@@ -108,7 +110,7 @@ class _ExpertCallback(BaseCallback):
         self.checkpoints = checkpoints
         self.evaluate = evaluate
         self.ppo = ppo
-        self.best_path = best_path
+        self.top = top
         self.progress_interval_s = progress_interval_s
         self._start_step = state.num_timesteps
         self._start_time = time.monotonic()
@@ -155,11 +157,9 @@ class _ExpertCallback(BaseCallback):
                 evaluation.mean_return,
                 evaluation.mean_score,
             )
-            if self.state.best is evaluation:
-                save_model(self.model, self.best_path)
+            self.top.offer(self.model, evaluation, self.state.evaluations)
         self.state.rng = capture_rng(self.training_env)
-        best = self.best_path if self.best_path.is_file() else None
-        self.checkpoints.save(self.model, self.state, best)
+        self.checkpoints.save(self.model, self.state, self.top.directory)
         self._log_progress(time.monotonic())
 
 
@@ -248,7 +248,7 @@ def _start_or_resume(
     env: DummyVecEnv,
     ppo: PPOConfig,
     seed: int,
-    best_path: Path,
+    top: TopModels,
     residual: Residual | None,
 ) -> tuple[PPO, TrainingState]:
     """A new model, or the model and state of the newest usable checkpoint."""
@@ -266,8 +266,7 @@ def _start_or_resume(
     restore_rng(env, state.rng)
     # SB3's rollout state: set, its learn() starts from it instead of resetting.
     model._last_obs, model._last_episode_starts = replay_episodes(env, state.rng)
-    if (step_dir / "best_model.zip").is_file():
-        shutil.copyfile(step_dir / "best_model.zip", best_path)
+    top.restore(step_dir / "top")
     return model, state
 
 
@@ -282,11 +281,14 @@ def train_expert(
     callback: BaseCallback | None = None,
     progress_interval_s: float = 60.0,
     residual: Residual | None = None,
+    top_k: int = 1,
 ) -> TrainResult:
     """Train (or resume) one PPO expert and write ``files``.
 
     With ``residual``, PPO trains a residual over its gait (``cpd.experts.residual``);
     the gait's hash is part of the checkpoints' fingerprint (through ``provenance``'s inputs).
+    The ``top_k`` best models by training evaluation are kept (``files.top_models``) for
+    selection to re-score on starts of its own; ``files.best_model`` is the first of them.
 
     ``checkpoint_dir`` is reused across attempts of the same job. Its last
     checkpoint is kept after the outputs are written: a job killed before
@@ -311,16 +313,16 @@ def train_expert(
         }
     )
     checkpoints = Checkpoints(checkpoint_dir, fingerprint)
-    best_path = checkpoint_dir / "best_model.zip"
+    top = TopModels(checkpoint_dir / "top", top_k)
     env = _make_vec_env(object_name, physics, ppo)
     evaluate = _Evaluator(object_name, physics, ppo.eval_episodes, seed)
     try:
-        model, state = _start_or_resume(checkpoints, env, ppo, seed, best_path, residual)
+        model, state = _start_or_resume(checkpoints, env, ppo, seed, top, residual)
         resumed_from = state.num_timesteps
         if residual is not None and not state.evaluations:
             # The untrained residual is (nearly) the gait: the expert never ends below it.
             state.evaluations.append(evaluate(model, 0))
-            save_model(model, best_path)
+            top.offer(model, state.evaluations[-1], state.evaluations)
         log.info(
             "training %s seed %d from step %d to %d",
             object_name,
@@ -328,7 +330,7 @@ def train_expert(
             resumed_from,
             ppo.total_timesteps,
         )
-        tracker = _ExpertCallback(state, checkpoints, evaluate, ppo, best_path, progress_interval_s)
+        tracker = _ExpertCallback(state, checkpoints, evaluate, ppo, top, progress_interval_s)
         start = time.monotonic()
         if state.num_timesteps < ppo.total_timesteps:
             # A logger of our own: SB3's default makes an empty /tmp/SB3-* folder per job.
@@ -342,8 +344,7 @@ def train_expert(
         if final is None or final.steps != model.num_timesteps:
             final = evaluate(model, model.num_timesteps)
             state.evaluations.append(final)
-            if state.best is final:
-                save_model(model, best_path)
+            top.offer(model, final, state.evaluations)
         wall_s = time.monotonic() - start
     finally:
         env.close()
@@ -354,7 +355,8 @@ def train_expert(
     assert best is not None  # at least the final evaluation exists
     save_model(model, files.final_model)
     with atomic_path(files.best_model) as tmp:
-        shutil.copyfile(best_path, tmp)
+        shutil.copyfile(top.path(best.steps), tmp)
+    top.write_archive(files.top_models, state.evaluations)
     write_evaluations(files.evaluations, state.evaluations)
     result = TrainResult(
         object_name=object_name,

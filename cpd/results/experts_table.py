@@ -2,7 +2,8 @@
 
 One row per object: the selected seed, its evaluation score at the config's
 physics and at the reference physics (the paper's experts are at the latter),
-the upright score at the reference physics (yaw a tumble cannot earn), the
+the in-hand score at the reference physics (min(score, upright) per episode: yaw a
+tumble cannot earn), the
 score at the paper's substep (0.0002 s; the reference physics is 0.0004 s), the
 paper's level (its single-expert student, ``cpd.results.paper.paper_expert_level``)
 and the training wall time of every candidate seed, so a user can tell weak
@@ -34,7 +35,7 @@ class ExpertRow:
     score_std: float
     score_reference: float
     score_reference_std: float
-    upright_reference: float
+    in_hand_reference: float  # mean of min(score, upright) per episode
     score_paper_physics: float  # at the paper's substep, 0.0002 s
     paper: float
     reference_over_paper: float
@@ -60,7 +61,7 @@ def expert_row(
         raise ValueError(f"{scores}: no evaluation episode")
     train = np.array([float(r["score"]) for r in rows])
     reference = np.array([float(r["score_reference"]) for r in rows])
-    upright = np.array([float(r["upright_score_reference"]) for r in rows])
+    in_hand = np.array([float(r["in_hand_score_reference"]) for r in rows])
     paper_physics = np.array([float(r["score_paper_physics"]) for r in rows])
     results = [json.loads(Path(path).read_text())["result"] for path in metas]
     walls = [float(json.loads(Path(path).read_text())["wall_s"]) for path in timings]
@@ -77,7 +78,7 @@ def expert_row(
         score_std=float(train.std()),
         score_reference=float(reference.mean()),
         score_reference_std=float(reference.std()),
-        upright_reference=float(upright.mean()),
+        in_hand_reference=float(in_hand.mean()),
         score_paper_physics=float(paper_physics.mean()),
         paper=paper,
         reference_over_paper=float(reference.mean() / paper) if paper else float("nan"),
@@ -96,7 +97,7 @@ HEADERS = {
     "score_std": "std, training",
     "score_reference": "reference physics (0.0004 s)",
     "score_reference_std": "std, reference",
-    "upright_reference": "upright, reference",
+    "in_hand_reference": "in hand, reference",
     "score_paper_physics": "paper physics (0.0002 s)",
     "paper": "paper's single-expert student",
     "reference_over_paper": "reference / paper",

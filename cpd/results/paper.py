@@ -43,7 +43,7 @@ def memory_note(memory_sizes: Sequence[int], demo_episodes: int) -> str:
 
 
 #: The experts' rows of the comparison: each is set beside :func:`paper_expert_level`.
-EXPERT_KEYS = ("Expert", "Expert, reference physics", "Expert upright, reference physics")
+EXPERT_KEYS = ("Expert", "Expert, reference physics", "Expert in hand, reference physics")
 
 
 def load_paper(path: str | os.PathLike[str] = PAPER_DATA) -> pd.DataFrame:

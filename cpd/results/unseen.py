@@ -20,7 +20,7 @@ from cpd.config import PhysicsConfig
 from cpd.sim.evaluate import evaluate_policy
 from cpd.store.inputs import load_model
 
-COLUMNS = ["policy", "object", "mean", "std", "upright_mean", "n_models"]
+COLUMNS = ["policy", "object", "mean", "std", "in_hand_mean", "n_models"]
 logger = logging.getLogger(__name__)
 
 
@@ -33,8 +33,8 @@ def score_unseen(
 ) -> pd.DataFrame:
     """Mean and std over a policy's models (e.g. runs) of its mean score (degrees) per object.
 
-    ``upright_mean``: the same mean of the upright score (yaw while the object
-    stays upright, ``cpd.sim.reward``), which a tumble cannot earn.
+    ``in_hand_mean``: the same mean of the in-hand score, min(score, upright score) per
+    episode (``EpisodeStats.in_hand_scores``), which a tumble cannot earn.
 
     ``policies`` maps a label (``expert-cube``, ``ReplayBR-M100``) to its model
     files; each is scored on every unseen object on ``episodes`` episodes.
@@ -53,7 +53,7 @@ def score_unseen(
                     "object": name,
                     "mean": float(np.mean(means)),
                     "std": std,
-                    "upright_mean": float(np.mean([s.upright_scores.mean() for s in stats])),
+                    "in_hand_mean": float(np.mean([s.in_hand_scores.mean() for s in stats])),
                     "n_models": len(means),
                 }
             )

@@ -63,6 +63,12 @@ class EpisodeStats:
     def mean_score(self) -> float:
         return float(np.mean(self.scores))
 
+    @property
+    def in_hand_scores(self) -> np.ndarray:
+        """Per episode min(score, upright score): yaw earned held upright, and never more than
+        the episode turned (yaw turned back while tilted counts against it)."""
+        return np.minimum(self.scores, self.upright_scores)
+
     def summary(self) -> dict[str, float]:
         """Means and standard deviations, for logs and CSV rows."""
         return {

@@ -3,9 +3,10 @@
 SB3 stamps three members of its zip (``data``, ``_stable_baselines3_version``,
 ``system_info.txt``) with the wall clock, so the same weights saved twice differ
 in their bytes, and every job downstream of a recomputed model would miss the
-output cache; it also pickles two wall-clock attributes (:data:`VOLATILE`) and
+output cache; it also pickles attributes of the attempt (:data:`VOLATILE`) and
 writes the memory addresses of class attributes into the reprs of its ``data``
-member. Here the attributes are left out, the addresses dropped and every member
+member, in the order the process set them. Here the attributes are left out, the
+addresses dropped, the attributes sorted and every member
 gets the zip format's earliest date, in SB3's member order, so equal weights give
 equal files in any process.
 """
@@ -13,6 +14,7 @@ equal files in any process.
 from __future__ import annotations
 
 import io
+import json
 import os
 import re
 import zipfile
@@ -27,14 +29,23 @@ ADDRESS = re.compile(rb" at 0x[0-9a-f]+")
 """A memory address in a repr: SB3's ``data`` member describes each class attribute by its
 repr beside the pickle it loads from, and those reprs name where the process put it."""
 
-VOLATILE = ("start_time", "ep_info_buffer")
-"""Attributes SB3 would pickle into ``data`` that hold wall-clock times (``learn``'s start;
-the Monitor's episode times): logging only, so a loaded model trains the same without."""
+VOLATILE = ("start_time", "ep_info_buffer", "_num_timesteps_at_start")
+"""Attributes SB3 would pickle into ``data`` that depend on the attempt, not on the training:
+wall-clock times (``learn``'s start; the Monitor's episode times) and the step the last
+``learn`` call began at (a resumed job's differs). Logging only, so a loaded model trains
+the same without, and a resumed training saves the bytes of an uninterrupted one."""
+
+
+def _canonical_data(content: bytes) -> bytes:
+    """SB3's ``data`` member without memory addresses and with its attributes in sorted order
+    (a loaded model's ``__dict__`` holds them in another order than a new one's)."""
+    attributes = json.loads(ADDRESS.sub(b"", content))
+    return json.dumps(attributes, indent=4, sort_keys=True).encode()
 
 
 def normalized_zip(data: bytes) -> bytes:
     """``data`` (an SB3 zip archive) with every member's date set to :data:`ZIP_EPOCH` and
-    the memory addresses of its ``data`` member's reprs removed."""
+    the memory addresses of its ``data`` member's reprs removed, its attributes sorted."""
     out = io.BytesIO()
     with zipfile.ZipFile(io.BytesIO(data)) as source, zipfile.ZipFile(out, "w") as target:
         for member in source.infolist():
@@ -43,7 +54,7 @@ def normalized_zip(data: bytes) -> bytes:
             fixed.external_attr = member.external_attr
             content = source.read(member)
             if member.filename == "data":  # JSON; the reprs are informative only
-                content = ADDRESS.sub(b"", content)
+                content = _canonical_data(content)
             target.writestr(fixed, content)
     return out.getvalue()
 

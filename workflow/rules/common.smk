@@ -70,7 +70,7 @@ def code_of(rule_name):
 # reruns nothing (Snakemake compares params by repr).
 SECTION = {
     name: canonical(config[name])
-    for name in ("gait", "physics", "ppo", "demos", "record", "distill", "eval")
+    for name in ("gait", "physics", "ppo", "demos", "record", "distill", "eval", "selection")
 }
 
 
@@ -82,6 +82,7 @@ EXPERT = {
         ("evaluations", ".csv"),
         ("meta", ".json"),
         ("timing", ".json"),
+        ("top_models", ".zip"),
     )
 }
 EXPERT_CHECKPOINTS = result("experts/{object}/seed{seed}.ckpt")

@@ -36,6 +36,7 @@ rule train_expert:
         gait=recipe_section("gait"),
         ppo=recipe_section("ppo"),
         physics=recipe_section("physics"),
+        top_k=SECTION["selection"]["top_k"],
         code=code_of("train_expert"),
         # Kept across attempts so that a killed job resumes; not an output, so
         # Snakemake never deletes it. train_expert removes it once done.
@@ -56,12 +57,16 @@ rule train_expert:
 rule select_expert:
     input:
         configured,
-        metas=candidates("meta"),
-        models=candidates("best_model"),
+        tops=candidates("top_models"),
     output:
         **SELECTED,
     params:
         seeds=list(CONFIG.expert_seeds),
+        # At the physics the expert demonstrates in, on starts of selection's own.
+        physics=SECTION["physics"],
+        selection=SECTION["selection"],
+        eval=SECTION["eval"],
+        demos=SECTION["demos"],
         code=code_of("select_expert"),
     log:
         log_path("select_expert", "{object}"),

@@ -254,6 +254,18 @@ properties:
     type: integer
     minimum: 1
     default: 1
+  selection:
+    description: >-
+      Choosing each object's expert. Every expert job keeps its top_k checkpoints by
+      training evaluation; selection re-scores each of every seed on episodes of its own
+      (never the experts' evaluation episodes nor the demonstrations' starts) and picks
+      the highest mean in-hand score, min(score, upright score).
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      top_k: {description: Checkpoints kept per expert seed., type: integer, minimum: 1, default: 3}
+      episodes: {description: Deterministic selection episodes per checkpoint., type: integer, minimum: 10, default: 10}
   eval:
     description: Evaluation of students and experts on every object of the stream.
     type: object

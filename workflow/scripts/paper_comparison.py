@@ -24,8 +24,8 @@ ours = our_cells(
         "Expert, reference physics": read_expert_scores(
             stream, snakemake.input.experts, "score_reference"
         ),
-        "Expert upright, reference physics": read_expert_scores(
-            stream, snakemake.input.experts, "upright_score_reference"
+        "Expert in hand, reference physics": read_expert_scores(
+            stream, snakemake.input.experts, "in_hand_score_reference"
         ),
     },
 )

@@ -17,6 +17,7 @@ def compute() -> None:
     from cpd.config import DemosConfig, PhysicsConfig
     from cpd.demos.format import write_demos
     from cpd.demos.sample import sample_demos
+    from cpd.experts.select import chosen_sha256
     from cpd.sim import EPISODE_STEPS
     from cpd.sim.evaluate import make_env
     from cpd.store.inputs import load_model
@@ -27,9 +28,8 @@ def compute() -> None:
     demos_config = DemosConfig.from_dict(snakemake.params.demos)
     physics = PhysicsConfig.from_dict(snakemake.params.physics)
     selection = json.loads(Path(snakemake.input.selection).read_text())
-    chosen = next(c for c in selection["candidates"] if c["seed"] == selection["seed"])
     demos = sample_demos(
-        load_model(snakemake.input.model, "select_expert", chosen["model_sha256"]).policy,
+        load_model(snakemake.input.model, "select_expert", chosen_sha256(selection)).policy,
         functools.partial(make_env, object_name, physics),
         demos_config.episodes,
         demos_config.seed,

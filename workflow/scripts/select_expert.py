@@ -1,29 +1,48 @@
-"""Choose an object's expert among its seeds; see cpd.experts.select.select_expert."""
+"""Choose an object's expert among its seeds' best checkpoints; see cpd.experts.select."""
 
-import shutil
+import torch
 
-from cpd.experts.select import select_expert
+from cpd.config import DemosConfig, EvalConfig, PhysicsConfig, SelectionConfig
+from cpd.experts.select import check_starts_apart, select_expert
 from cpd.store.inputs import check_model_archive
 from cpd.store.provenance import atomic_path, log_to, make_provenance, write_json
 
 log_to(snakemake.log[0])
-seeds = snakemake.params.seeds
-object_name = snakemake.wildcards.object
-selection = select_expert(
-    object_name,
-    metas=dict(zip(seeds, snakemake.input.metas, strict=True)),
-    models=dict(zip(seeds, snakemake.input.models, strict=True)),
+torch.set_num_threads(1)
+params = snakemake.params
+seeds, object_name = params.seeds, snakemake.wildcards.object
+settings = SelectionConfig.from_dict(params.selection)
+evaluation = EvalConfig.from_dict(params.eval)
+demos = DemosConfig.from_dict(params.demos)
+check_starts_apart(
+    evaluation.seed,
+    settings.episodes,
+    evaluation.episodes,
+    range(demos.seed, demos.seed + demos.episodes),
 )
-chosen_model = snakemake.input.models[seeds.index(selection.seed)]
-# A checked read: a corrupt model (say, restored from a bad cache entry) is set
+# A checked read: a corrupt archive (say, restored from a bad cache entry) is set
 # aside with its entry here, where its producer can rebuild it, not downstream.
-check_model_archive(chosen_model, "train_expert")
+for tops in snakemake.input.tops:
+    check_model_archive(tops, "train_expert")
+selection, model = select_expert(
+    object_name,
+    dict(zip(seeds, snakemake.input.tops, strict=True)),
+    PhysicsConfig.from_dict(params.physics),
+    settings.episodes,
+    evaluation.seed,
+)
 with atomic_path(snakemake.output.model) as tmp:
-    shutil.copyfile(chosen_model, tmp)
+    tmp.write_bytes(model)
 provenance = make_provenance(
     "select_expert",
-    {"object": object_name, "seeds": seeds},
-    snakemake.params.code,
-    inputs=[*snakemake.input.metas, *snakemake.input.models],
+    {
+        "object": object_name,
+        "seeds": seeds,
+        "selection": params.selection,
+        "physics": params.physics,
+        "eval_seed": evaluation.seed,
+    },
+    params.code,
+    inputs=list(snakemake.input.tops),
 )
 write_json(snakemake.output.selection, {**selection.to_dict(), "provenance": provenance.to_dict()})

@@ -18,7 +18,12 @@ def compute() -> None:
     object_name, seed = snakemake.wildcards.object, int(snakemake.wildcards.seed)
     params = snakemake.params
     physics = PhysicsConfig.from_dict(params.physics)
-    settings = {"object": object_name, "method": params.method, "ppo": params.ppo}
+    settings = {
+        "object": object_name,
+        "method": params.method,
+        "ppo": params.ppo,
+        "top_k": params.top_k,
+    }
     residual, inputs = None, []
     if params.method == "gait_residual":
         gait_config = GaitConfig.from_dict(params.gait)
@@ -36,6 +41,7 @@ def compute() -> None:
             "train_expert", {**settings, "physics": params.physics}, params.code, seed, inputs
         ),
         residual=residual,
+        top_k=int(params.top_k),
     )
 
 
