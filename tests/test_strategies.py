@@ -11,6 +11,7 @@ from cpd.distill.settings import (
     MEMORYLESS_STRATEGIES,
     PRIORITISED_STRATEGIES,
     REPLAY_STRATEGIES,
+    STREAM_WITHOUT_M,
 )
 from cpd.distill.strategies import (
     RESERVOIR_WEIGHT_FLOOR,
@@ -300,8 +301,16 @@ def test_memory_keeps_the_papers_share_of_a_demonstration(
 def test_the_workflows_strategy_lists_derive_from_the_traits():
     assert REPLAY_STRATEGIES == ("ReplayBR", "ReplayEX", "ReplayRP", "ReplayRPR")
     assert BASELINE_STRATEGIES == ("Naive", "Cumulative")
-    assert MEMORYLESS_STRATEGIES == ("Naive", "Cumulative", "Joint")
+    assert MEMORYLESS_STRATEGIES == ("Naive", "Cumulative", "Joint", "LwF")
+    assert STREAM_WITHOUT_M == ("Naive", "Cumulative", "LwF")
     assert PRIORITISED_STRATEGIES == ("ReplayRP", "ReplayRPR")
+    stores = {name: cls.stores for name, cls in STRATEGIES.items()}
+    assert stores == {
+        **dict.fromkeys(("Cumulative", *REPLAY_STRATEGIES), "episodes"),
+        **dict.fromkeys(("Naive", "Joint"), "nothing"),
+        "LwF": "parameters",
+    }
+    assert [n for n, c in STRATEGIES.items() if not c.in_paper] == ["LwF"]
     for name, cls in STRATEGIES.items():
         if cls.keeps_memory:  # a replay strategy needs M; the others ignore it
             with pytest.raises(ValueError, match="memory_size_episodes"):

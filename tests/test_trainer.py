@@ -167,3 +167,41 @@ def test_naive_forgets_the_first_task_while_cumulative_and_replay_keep_it():
     for name in ["Cumulative", "ReplayBR"]:
         assert errors[name][0] < 0.2, (name, errors)
     assert all(error_b < 0.2 for _, error_b in errors.values()), errors
+
+
+def _stream(strategy_name: str, tasks: list[Demonstrations]) -> tuple[PPO, list[np.ndarray]]:
+    """A student trained on ``tasks`` in turn under ``strategy_name`` (MSE, as run_stream
+    calls a strategy); with the student's mean on the last task's states before it."""
+    student = make_student(OBSERVATION_SPACE, ACTION_SPACE, seed=0)
+    strategy = make_strategy(strategy_name, episode_length=T)
+    before = []
+    for i, task in enumerate(tasks):
+        with torch.no_grad():
+            before.append(policy_gaussian(student.policy, torch.from_numpy(task.obs))[0].numpy())
+        distill(student, strategy.training_data(task), "mse", epochs=40, batch_size=20, seed=i)
+        strategy.observe(student)
+        strategy.update(task)
+    return student, before
+
+
+def test_lwf_keeps_the_previous_students_answers_on_the_new_states_without_storing_data():
+    """Li and Hoiem's effect: on the new task's states the LwF student's actions lie between
+    the new expert's and the previous student's (MSE with equal weights: near their mean),
+    where Naive follows the new expert alone; and it forgets the old task less."""
+    first, second = make_task("a", 1.0, 20, seed=0), make_task("b", -1.0, 20, seed=1)
+    naive, _ = _stream("Naive", [first, second])
+    lwf, before = _stream("LwF", [first, second])
+    previous = before[1]  # the student after task a, on task b's states
+    with torch.no_grad():
+        naive_b = policy_gaussian(naive.policy, torch.from_numpy(second.obs))[0].numpy()
+        lwf_b = policy_gaussian(lwf.policy, torch.from_numpy(second.obs))[0].numpy()
+
+    def gap(x, y):
+        return float(((x - y) ** 2).sum(axis=1).mean())
+
+    assert gap(lwf_b, previous) < 0.5 * gap(naive_b, previous)
+    assert gap(lwf_b, second.actions) > 2 * gap(naive_b, second.actions)
+    midpoint = (previous + second.actions) / 2
+    assert gap(lwf_b, midpoint) < 0.25 * gap(naive_b, midpoint)
+    assert action_error(lwf, first) < action_error(naive, first)
+    assert make_strategy("LwF").memory == () and make_strategy("LwF").stores == "parameters"

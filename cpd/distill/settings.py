@@ -20,7 +20,12 @@ REPLAY_STRATEGIES = tuple(n for n, c in STRATEGIES.items() if c.keeps_memory)
 """Strategies whose runs live under ``M{M}`` (rule distill_replay)."""
 
 BASELINE_STRATEGIES = tuple(n for n, c in STRATEGIES.items() if c.baseline)
-"""The bounds, computed once for every M (rule distill_baseline)."""
+"""The bounds of the paper's Table II."""
+
+STREAM_WITHOUT_M = tuple(n for n in MEMORYLESS_STRATEGIES if n != "Joint")
+"""Continual strategies whose runs do not depend on M, so live at paths without it and are
+computed once for every M (rule distill_baseline): the bounds, and those that keep
+parameters or nothing instead of episodes (LwF)."""
 
 PAPER_REPLAY = tuple(n for n in REPLAY_STRATEGIES if STRATEGIES[n].in_paper)
 """The replay strategies the paper's findings speak of."""

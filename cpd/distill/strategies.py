@@ -28,92 +28,20 @@ previous group:
 
 from __future__ import annotations
 
-from abc import ABC, abstractmethod
+from abc import abstractmethod
 from collections.abc import Sequence
-from dataclasses import dataclass
-from typing import ClassVar, Literal
 
 import numpy as np
 
 from cpd.config import PAPER_DEMO_EPISODES
 from cpd.demos.record import Demonstrations
+from cpd.distill.base import MemoryGroup, Priority, Strategy, TrainingData, Transitions
+from cpd.distill.lwf import LwF
 
-Priority = Literal["return", "score"]
+__all__ = ["MemoryGroup", "Priority", "Strategy", "TrainingData", "Transitions"]
 
 RESERVOIR_WEIGHT_FLOOR = 1e-3
 """Weight of an experience's worst episode in ReplayRPR, relative to a spread of 1."""
-
-
-@dataclass(frozen=True)
-class Transitions:
-    """(observation, expert action) pairs to distil from; row i of every array is one state.
-
-    Shapes: ``obs`` (n, obs_dim), the others (n, act_dim); float32.
-    """
-
-    obs: np.ndarray
-    actions: np.ndarray
-    action_mean: np.ndarray
-    action_log_std: np.ndarray
-
-    @property
-    def n_transitions(self) -> int:
-        return int(self.obs.shape[0])
-
-    @classmethod
-    def from_demonstrations(cls, experience: Demonstrations) -> Transitions:
-        """All transitions of an experience (no copy)."""
-        return cls(
-            experience.obs, experience.actions, experience.action_mean, experience.action_log_std
-        )
-
-    def take(self, rows: np.ndarray) -> Transitions:
-        """A copy of the transitions at ``rows`` (integer indices), in that order."""
-        return Transitions(
-            self.obs[rows], self.actions[rows], self.action_mean[rows], self.action_log_std[rows]
-        )
-
-    @classmethod
-    def concatenate(cls, parts: Sequence[Transitions]) -> Transitions:
-        """The parts one after the other; at least one part."""
-        if not parts:
-            raise ValueError("cannot concatenate zero sets of transitions")
-        return cls(
-            np.concatenate([p.obs for p in parts]),
-            np.concatenate([p.actions for p in parts]),
-            np.concatenate([p.action_mean for p in parts]),
-            np.concatenate([p.action_log_std for p in parts]),
-        )
-
-
-@dataclass(frozen=True)
-class TrainingData:
-    """What to distil from for one experience.
-
-    Every epoch covers ``current`` once. When ``memory`` is set, every minibatch is half
-    ``current`` and half ``memory`` (replay); when it is None, minibatches are ``current``
-    only.
-    """
-
-    current: Transitions
-    memory: Transitions | None = None
-
-
-@dataclass(frozen=True)
-class MemoryGroup:
-    """The transitions a strategy keeps from one experience, best-ranked first."""
-
-    object_name: str
-    rows: np.ndarray  # (n,) int64, row of each kept transition in the experience's arrays
-    transitions: Transitions
-
-    def head(self, n_transitions: int) -> MemoryGroup:
-        """The group shrunk to its ``n_transitions`` best-ranked transitions.
-
-        A copy, not a view, so the memory's footprint really shrinks to its quota.
-        """
-        kept = np.arange(min(n_transitions, self.rows.shape[0]))
-        return MemoryGroup(self.object_name, self.rows[kept], self.transitions.take(kept))
 
 
 def concatenate_experiences(
@@ -183,74 +111,6 @@ def weighted_reservoir_order(weights: np.ndarray, rng: np.random.Generator) -> n
     return np.lexsort((np.arange(weights.shape[0]), -log_keys))
 
 
-class Strategy(ABC):
-    """A memory strategy: ``training_data(experience)`` then ``update(experience)``, per
-    experience. Subclasses say what to train on (``_prepare``) and what to keep
-    (``_commit``)."""
-
-    name: ClassVar[str]
-    # Traits, declared once here; the workflow's rules, the schema test, the tables and
-    # the findings derive everything else from them (cpd.distill.settings).
-    keeps_memory: ClassVar[bool] = False
-    """Keeps a replay memory of M episodes, so its runs depend on M (and need one)."""
-    ranks_episodes: ClassVar[bool] = False
-    """Ranks episodes by ``distill.priority``, so its runs depend on that key."""
-    baseline: ClassVar[bool] = False
-    """A bound of the paper's Table II (computed once for every M)."""
-    in_paper: ClassVar[bool] = True
-    """Named by the paper: its findings and its comparison take only these."""
-
-    def __init__(self) -> None:
-        self.n_experiences = 0  # experiences trained on and committed
-        self._pending: Demonstrations | None = None
-
-    @classmethod
-    def build(
-        cls,
-        memory_size_episodes: int | None,
-        episode_length: int,
-        seed: int,
-        priority: Priority,
-    ) -> Strategy:
-        """The strategy from every setting a run has; each class takes what it uses."""
-        return cls()
-
-    @property
-    def memory(self) -> tuple[MemoryGroup, ...]:
-        """What is kept for later experiences, one group per experience."""
-        return ()
-
-    def training_data(self, experience: Demonstrations) -> TrainingData:
-        """What to distil from now that ``experience`` arrives."""
-        if self._pending is not None:
-            raise RuntimeError(
-                f"{self.name}: training_data called again before update for experience "
-                f"{self._pending.object_name!r}"
-            )
-        if experience.n_transitions == 0:
-            raise ValueError(f"experience {experience.object_name!r} has no transitions")
-        data = self._prepare(experience)
-        self._pending = experience
-        return data
-
-    def update(self, experience: Demonstrations) -> None:
-        """Commit the memory after training on ``experience``."""
-        if experience is not self._pending:
-            raise RuntimeError(
-                f"{self.name}: update({experience.object_name!r}) must follow "
-                "training_data with the same experience"
-            )
-        self._commit(experience)
-        self._pending = None
-        self.n_experiences += 1
-
-    @abstractmethod
-    def _prepare(self, experience: Demonstrations) -> TrainingData: ...
-
-    @abstractmethod
-    def _commit(self, experience: Demonstrations) -> None: ...
-
-
 class Naive(Strategy):
     """Fine-tune on each new experience only: the lower bound (catastrophic forgetting)."""
 
@@ -269,6 +129,7 @@ class Cumulative(Strategy):
 
     name = "Cumulative"
     baseline = True
+    stores = "episodes"
 
     def __init__(self) -> None:
         super().__init__()
@@ -313,6 +174,7 @@ class _BalancedReplay(Strategy):
     """Experience-balanced memory of M*T transitions; trains on current + memory replay."""
 
     keeps_memory = True
+    stores = "episodes"
 
     @classmethod
     def build(
@@ -428,8 +290,10 @@ class ReplayRPR(ReplayRP):
 
 
 STRATEGIES: dict[str, type[Strategy]] = {
-    cls.name: cls for cls in (Naive, Cumulative, Joint, ReplayBR, ReplayEX, ReplayRP, ReplayRPR)
+    cls.name: cls
+    for cls in (Naive, Cumulative, Joint, ReplayBR, ReplayEX, ReplayRP, ReplayRPR, LwF)
 }
+"""Every strategy by name: the one list a new strategy joins (docs/extending.md)."""
 
 
 def memory_episodes(memory_size: int, demo_episodes: int) -> int:

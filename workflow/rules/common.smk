@@ -8,6 +8,7 @@ from types import SimpleNamespace
 from cpd.config import Config, expert_recipe, misplaced_target, recipe_label, scale_name
 from cpd.distill.settings import (
     BASELINE_STRATEGIES,
+    STREAM_WITHOUT_M,
     REPLAY_STRATEGIES,
     relevant_distill_settings,
 )
@@ -164,8 +165,9 @@ def part1_results():
 
 # ---- Continual distillation, tables and figures (distill.smk, results.smk) ----
 
-# Naive and Cumulative keep no memory, so their runs live at paths without M and
-# are computed once whatever memory sizes the tables ask for; Joint likewise.
+# Naive, Cumulative and the strategies that keep no episodes (STREAM_WITHOUT_M) do
+# not depend on M, so their runs live at paths without it and are computed once
+# whatever memory sizes the tables ask for; Joint likewise.
 CPD_RUN_DIR = {
     "replay": result("cpd/{strategy}/M{M}/{loss}/run{run}"),
     "baseline": result("cpd/{strategy}/{loss}/run{run}"),
@@ -207,7 +209,7 @@ POLICY_MODELS.update(
             strategy=strategy, loss=CONFIG.distill.loss, run=0
         )
         for strategy in CONFIG.strategies
-        if strategy in BASELINE_STRATEGIES
+        if strategy in STREAM_WITHOUT_M
     }
 )
 EXPERT_SCORES = {
@@ -270,7 +272,7 @@ def cpd_scores(strategy, memory_size, loss, run, kind="scores"):
     that knows which strategies depend on M."""
     if strategy == "Joint":
         return CPD_RUN["joint"][kind].format(loss=loss, run=run)
-    if strategy in BASELINE_STRATEGIES:
+    if strategy in STREAM_WITHOUT_M:
         return CPD_RUN["baseline"][kind].format(strategy=strategy, loss=loss, run=run)
     return CPD_RUN["replay"][kind].format(strategy=strategy, M=memory_size, loss=loss, run=run)
 
@@ -346,7 +348,7 @@ def avg_vs_memory_inputs():
 def cpd_results():
     """Every table and figure of the continual-distillation stage."""
     replay = [s for s in CONFIG.strategies if s in REPLAY_STRATEGIES]
-    baselines = [s for s in CONFIG.strategies if s in BASELINE_STRATEGIES]
+    baselines = [s for s in CONFIG.strategies if s in STREAM_WITHOUT_M]
     return [
         *expand(list(CPD_TABLE.values()), M=CONFIG.memory_sizes),
         *LOSS_TABLE.values(),
@@ -370,6 +372,8 @@ def student_recordings():
 def cpd_run_outputs():
     """Every file of every run the tables use, and the experts' scores (for the manifest)."""
     replay = [s for s in CONFIG.strategies if s in REPLAY_STRATEGIES]
+    without_m = [*BASELINE_STRATEGIES, *(s for s in CONFIG.strategies if s in STREAM_WITHOUT_M)]
+    without_m = list(dict.fromkeys(without_m))
     runs = range(CONFIG.runs)
     loss = CONFIG.distill.loss
     replay_files = [*CPD_RUN["replay"].values(), *students_after(CPD_RUN_DIR["replay"], CONFIG.objects)]
@@ -377,7 +381,7 @@ def cpd_run_outputs():
     joint_files = [*CPD_RUN["joint"].values(), *students_after(CPD_RUN_DIR["joint"], ["joint"])]
     return [
         *expand(replay_files, strategy=replay, M=CONFIG.memory_sizes, loss=loss, run=runs),
-        *expand(baseline_files, strategy=BASELINE_STRATEGIES, loss=loss, run=runs),
+        *expand(baseline_files, strategy=without_m, loss=loss, run=runs),
         *expand(joint_files, loss=CONFIG.losses, run=runs),
         *expand(list(EXPERT_SCORES.values()), object=CONFIG.objects),
     ]
@@ -427,7 +431,7 @@ def distill_rule(setting):
     """The rule that makes one run of a compared setting."""
     if setting.startswith("Joint"):
         return "distill_joint"
-    return "distill_replay" if setting.startswith("Replay") else "distill_baseline"
+    return "distill_replay" if setting.split("_M")[0] in REPLAY_STRATEGIES else "distill_baseline"
 
 
 def run_minutes():

@@ -41,7 +41,7 @@ rule distill_baseline:
         **CPD_RUN["baseline"],
         students=students_after(CPD_RUN_DIR["baseline"], CONFIG.objects),
     wildcard_constraints:
-        strategy="|".join(BASELINE_STRATEGIES),
+        strategy="|".join(STREAM_WITHOUT_M),
     params:
         strategy="{strategy}",
         memory_size=None,

@@ -283,7 +283,7 @@ rule figure_scores_baseline:
             labels={"strategy": "{strategy}", "M": "any"},
         ),
     wildcard_constraints:
-        strategy="|".join(BASELINE_STRATEGIES),
+        strategy="|".join(STREAM_WITHOUT_M),
     params:
         figure="score_matrix",
         score_limit=SCORE_LIMIT_DEG,

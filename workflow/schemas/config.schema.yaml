@@ -222,7 +222,7 @@ properties:
     uniqueItems: true
     items:
       type: string
-      enum: [Naive, Cumulative, ReplayBR, ReplayEX, ReplayRP, ReplayRPR]
+      enum: [Naive, Cumulative, ReplayBR, ReplayEX, ReplayRP, ReplayRPR, LwF]
     default: [Naive, ReplayBR, ReplayRP, ReplayRPR, ReplayEX, Cumulative]
   memory_sizes:
     description: >-
