@@ -9,6 +9,7 @@ from snakemake.utils import min_version
 
 from cpd.cluster import announce_run, check_partition_limits
 from cpd.config import ConfigError, check_config_files, is_dry_run, validate_config
+from cpd.distill.plugins import use_strategy_modules
 from cpd.store.lineage import made_from_as_recorded
 
 min_version("9.0")
@@ -29,6 +30,8 @@ try:
     config.update(validate_config(config))
 except ConfigError as error:
     sys.exit(f"cpd: {error}")
+# Strategies of the user's own files, for this process and every job it starts.
+use_strategy_modules(config["strategy_modules"])
 # First: the config files merged, the scale and results_dir (and a warning when
 # they are not the profile's: a --configfile replaces the profile's configfile).
 announce_run(workflow, config)

@@ -87,6 +87,24 @@ def _describe(error: jsonschema.ValidationError) -> str:
     return f"{where}: {message}"
 
 
+def _check_strategies(config: Mapping[str, Any], source: str) -> None:
+    """Every configured strategy is in the registry, with the config's own strategy files."""
+    from cpd.distill.plugins import load_strategy_modules
+    from cpd.distill.strategies import STRATEGIES
+
+    try:
+        load_strategy_modules(config["strategy_modules"])
+    except (OSError, ImportError, ValueError, TypeError) as error:
+        raise ConfigError(f"invalid {source}:\n  strategy_modules: {error}") from None
+    valid = [name for name in STRATEGIES if name != "Joint"]
+    for index, name in enumerate(config["strategies"]):
+        if name not in valid:
+            raise ConfigError(
+                f"invalid {source}:\n  strategies.{index}: {name!r} is not one of {valid}"
+                " (a strategy of your own: strategy_modules, docs/extending.md)"
+            )
+
+
 def validate_config(data: Mapping[str, Any], source: str = "config") -> dict[str, Any]:
     """A validated deep copy of ``data`` with schema defaults filled in.
 
@@ -100,6 +118,7 @@ def validate_config(data: Mapping[str, Any], source: str = "config") -> dict[str
         details = "\n  ".join(_describe(error) for error in errors)
         raise ConfigError(f"invalid {source}:\n  {details}")
     Config.from_dict(config)
+    _check_strategies(config, source)
     for name in config.get("expert_overrides", {}):
         if name not in config["objects"]:
             raise ConfigError(
@@ -468,6 +487,7 @@ class Config:
     record: RecordConfig
     distill: DistillConfig
     strategies: tuple[str, ...]
+    strategy_modules: tuple[str, ...]  # files registering strategies of their own
     memory_sizes: tuple[int, ...]  # episodes of the paper's 1000-episode demonstration
     losses: tuple[str, ...]
     unseen_objects: tuple[str, ...]
@@ -492,6 +512,7 @@ class Config:
             record=RecordConfig.from_dict(data["record"]),
             distill=DistillConfig.from_dict(data["distill"]),
             strategies=tuple(data["strategies"]),
+            strategy_modules=tuple(data["strategy_modules"]),
             memory_sizes=tuple(data["memory_sizes"]),
             losses=tuple(data["losses"]),
             unseen_objects=tuple(data["unseen_objects"]),

@@ -27,7 +27,7 @@ from cpd.config import (
     validate_config,
 )
 from cpd.distill.losses import LOSSES
-from cpd.distill.strategies import STRATEGIES, Priority
+from cpd.distill.strategies import Priority
 from cpd.distill.trainer import OPTIMIZERS
 from cpd.sim.reward import REWARDS
 
@@ -37,7 +37,9 @@ CONFIG_FILES = ["config.yaml", "workflow/configs/smoke.yaml", "workflow/configs/
 BAD_CONFIGS = {
     "unknown object": ({"objects": ["cube", "sphere"]}, "'sphere'"),
     "repeated object": ({"objects": ["cube", "cube"]}, "objects"),
-    "unknown strategy": ({"strategies": ["Naive", "ReplayXY"]}, "'ReplayXY'"),
+    "unknown strategy": ({"strategies": ["Naive", "ReplayXY"]}, "strategies.1: 'ReplayXY'"),
+    "Joint as a strategy": ({"strategies": ["Joint"]}, "strategies.0: 'Joint' is not one of"),
+    "missing strategy file": ({"strategy_modules": ["nowhere.py"]}, "nowhere.py: no such file"),
     "unknown loss": ({"losses": ["mse", "l1"]}, "'l1'"),
     "empty seed list": ({"expert_seeds": []}, "expert_seeds"),
     "zero runs": ({"runs": 0}, "runs"),
@@ -117,7 +119,6 @@ def test_schema_names_equal_code_registries() -> None:
     schema = load_schema()
     assert _enum(schema, "$defs", "object") == list(cpd.sim.OBJECT_NAMES)
     assert _enum(schema, "$defs", "loss") == list(LOSSES)
-    assert set(_enum(schema, "properties", "strategies", "items")) == set(STRATEGIES) - {"Joint"}
     assert _enum(schema, "properties", "physics", "properties", "reward") == list(REWARDS)
     assert _enum(schema, "properties", "distill", "properties", "optimizer") == list(OPTIMIZERS)
     priority = _enum(schema, "properties", "distill", "properties", "priority")

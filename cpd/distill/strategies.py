@@ -293,7 +293,21 @@ STRATEGIES: dict[str, type[Strategy]] = {
     cls.name: cls
     for cls in (Naive, Cumulative, Joint, ReplayBR, ReplayEX, ReplayRP, ReplayRPR, LwF)
 }
-"""Every strategy by name: the one list a new strategy joins (docs/extending.md)."""
+"""Every strategy by name: the package's, then those :func:`register_strategy` added."""
+
+
+def register_strategy(cls: type[Strategy]) -> type[Strategy]:
+    """Class decorator: add a strategy defined outside the package (docs/extending.md) to
+    :data:`STRATEGIES`; everything else (rules, tables, schema check) follows from there."""
+    if not (isinstance(cls, type) and issubclass(cls, Strategy)):
+        raise TypeError(f"register_strategy: {cls!r} is not a Strategy subclass")
+    name = cls.__dict__.get("name")
+    if not isinstance(name, str) or not name.isidentifier():
+        raise ValueError(f"register_strategy: {cls.__name__} needs a name (an identifier)")
+    if STRATEGIES.get(name, cls) is not cls:
+        raise ValueError(f"register_strategy: a strategy named {name!r} exists already")
+    STRATEGIES[name] = cls
+    return cls
 
 
 def memory_episodes(memory_size: int, demo_episodes: int) -> int:
@@ -322,3 +336,13 @@ def make_strategy(
     if name not in STRATEGIES:
         raise ValueError(f"unknown strategy {name!r}; valid strategies: {', '.join(STRATEGIES)}")
     return STRATEGIES[name].build(memory_size_episodes, episode_length, seed, priority)
+
+
+def _load_environment_modules() -> None:
+    # A job started by the workflow: the strategy files its config named (cpd.distill.plugins).
+    from cpd.distill.plugins import load_strategy_modules, modules_from_environment
+
+    load_strategy_modules(modules_from_environment())
+
+
+_load_environment_modules()

@@ -6,6 +6,7 @@ from pathlib import Path
 from types import SimpleNamespace
 
 from cpd.config import Config, expert_recipe, misplaced_target, recipe_label, scale_name
+from cpd.distill.plugins import strategy_file_hash
 from cpd.distill.settings import (
     BASELINE_STRATEGIES,
     STREAM_WITHOUT_M,
@@ -295,6 +296,11 @@ def experts_table_inputs():
         "metas": expand(EXPERT["meta"], object=CONFIG.objects, seed=CONFIG.expert_seeds),
         "timings": expand(EXPERT["timing"], object=CONFIG.objects, seed=CONFIG.expert_seeds),
     }
+
+
+def strategy_file(wildcards):
+    """The sha256 of a strategy's own file outside the package ("" for the package's)."""
+    return strategy_file_hash(wildcards.strategy)
 
 
 def distill_params(wildcards):

@@ -20,6 +20,7 @@ rule distill_replay:
         eval=SECTION["eval"],
         physics=SECTION["physics"],
         code=code_of("distill_replay"),
+        strategy_file=strategy_file,
     log:
         log_path("distill", "{strategy}/M{M}/{loss}/run{run}"),
     benchmark:
@@ -50,6 +51,7 @@ rule distill_baseline:
         eval=SECTION["eval"],
         physics=SECTION["physics"],
         code=code_of("distill_baseline"),
+        strategy_file=strategy_file,
     log:
         log_path("distill", "{strategy}/{loss}/run{run}"),
     benchmark:

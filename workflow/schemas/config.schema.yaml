@@ -216,14 +216,24 @@ properties:
         enum: [return, score]
         default: return
   strategies:
-    description: Continual strategies compared in the cpd tables.
+    description: >-
+      Continual strategies compared in the cpd tables: names of cpd.distill.strategies'
+      registry (Naive, Cumulative, ReplayBR, ReplayEX, ReplayRP, ReplayRPR, LwF) or of a
+      strategy_modules file; checked against it after the schema (Joint is the loss table's).
     type: array
     minItems: 1
     uniqueItems: true
     items:
       type: string
-      enum: [Naive, Cumulative, ReplayBR, ReplayEX, ReplayRP, ReplayRPR, LwF]
     default: [Naive, ReplayBR, ReplayRP, ReplayRPR, ReplayEX, Cumulative]
+  strategy_modules:
+    description: >-
+      Python files, relative to the working directory, that register strategies of their
+      own (cpd.distill.strategies.register_strategy; docs/extending.md).
+    type: array
+    uniqueItems: true
+    items: {type: string}
+    default: []
   memory_sizes:
     description: >-
       Replay memory sizes M, in episodes of the paper's 1000-episode demonstration: a memory
