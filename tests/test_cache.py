@@ -230,7 +230,7 @@ def test_config_a_then_b_then_a_restores_from_the_cache(cached, tmp_path: Path) 
     first = build(directory, TABLE, cache)
     assert same_file(directory, reference, TABLE)
     # One console line per restored job: rule, wildcards, entry.
-    assert "cpd cache: train_expert object=cube seed=0: restored 5 outputs from" in first.stdout
+    assert "cpd cache: train_expert object=cube seed=0: restored 6 outputs from" in first.stdout
     build(directory, TABLE, cache, "b.yaml")
     assert not same_file(directory, reference, TABLE)
     start = time.monotonic()

@@ -24,7 +24,7 @@ from cpd.distill.run import (
     student_after_name,
 )
 from cpd.distill.scores import ScoreMatrix, read_scores, read_stream_scores, write_scores
-from cpd.distill.settings import relevant_distill_settings
+from cpd.distill.settings import REPLAY_STRATEGIES, relevant_distill_settings
 from cpd.experts.scores import evaluate_expert, read_expert_score, write_expert_scores
 from cpd.seeds import expert_evaluation_seed
 from cpd.sim.evaluate import make_env
@@ -293,9 +293,12 @@ def test_dry_run_computes_baselines_once_for_every_memory_size(workflow_copy: Pa
     result = snakemake(workflow_copy, *targets, "-n", "--configfile", "two_m.yaml")
     assert result.returncode == 0, result.stdout
     counts = _job_counts(result.stdout)
-    replay = [s for s in config["strategies"] if s.startswith("Replay")]
-    assert counts["distill_baseline"] == 2 * config["runs"]  # Naive and Cumulative
+    replay = [s for s in config["strategies"] if s in REPLAY_STRATEGIES]
+    without_m = [s for s in config["strategies"] if s not in REPLAY_STRATEGIES]
+    assert without_m == ["Naive", "Cumulative", "LwF"]
+    assert counts["distill_baseline"] == len(without_m) * config["runs"]  # once for both M
     assert counts["distill_replay"] == len(replay) * 2 * config["runs"]
     assert counts["table_cpd"] == 2
     assert "results-smoke/cpd/Naive/kl/run1/scores.csv" in result.stdout
     assert "results-smoke/cpd/Naive/M" not in result.stdout
+    assert "results-smoke/cpd/LwF/kl/run1/scores.csv" in result.stdout

@@ -304,13 +304,14 @@ def test_the_workflows_strategy_lists_derive_from_the_traits():
     assert MEMORYLESS_STRATEGIES == ("Naive", "Cumulative", "Joint", "LwF")
     assert STREAM_WITHOUT_M == ("Naive", "Cumulative", "LwF")
     assert PRIORITISED_STRATEGIES == ("ReplayRP", "ReplayRPR")
-    stores = {name: cls.stores for name, cls in STRATEGIES.items()}
+    # The package's own (a test may have loaded a strategy file of its own: test_config).
+    stores = {n: c.stores for n, c in STRATEGIES.items() if c.__module__.startswith("cpd.")}
     assert stores == {
         **dict.fromkeys(("Cumulative", *REPLAY_STRATEGIES), "episodes"),
         **dict.fromkeys(("Naive", "Joint"), "nothing"),
         "LwF": "parameters",
     }
-    assert [n for n, c in STRATEGIES.items() if not c.in_paper] == ["LwF"]
+    assert [n for n, c in STRATEGIES.items() if not c.in_paper and n in stores] == ["LwF"]
     for name, cls in STRATEGIES.items():
         if cls.keeps_memory:  # a replay strategy needs M; the others ignore it
             with pytest.raises(ValueError, match="memory_size_episodes"):

@@ -89,7 +89,12 @@ def test_smoke_builds_every_result_with_provenance(smoke_tree: Path) -> None:
     for name in config["objects"]:
         selection = json.loads((results / "experts" / name / "selected.json").read_text())
         assert selection["seed"] in config["expert_seeds"]
-        assert len(selection["candidates"]) == len(config["expert_seeds"])
+        # Every seed's kept checkpoints (at most top_k), re-scored on the selection episodes.
+        seeds = [c["seed"] for c in selection["candidates"]]
+        assert sorted(set(seeds)) == sorted(config["expert_seeds"])
+        assert max(seeds.count(s) for s in seeds) <= config["selection"]["top_k"]
+        assert selection["episodes"] == config["selection"]["episodes"]
+        assert selection["steps"] in {c["steps"] for c in selection["candidates"]}
         model = results / "experts" / name / "selected_model.zip"
         demos_path = results / "demos" / f"{name}.h5"
         demos = load_demos(demos_path)
