@@ -131,7 +131,7 @@ def test_smoke_builds_every_result_with_provenance(smoke_tree: Path) -> None:
         p
         for p in result_files(smoke_tree)
         if p.name != "manifest.json"
-        and ".ckpt" not in p.parent.parent.name + p.parent.name + p.name
+        and not any(".ckpt" in part for part in p.parts)  # checkpoints and their locks
     ]
     assert sorted(manifest) == sorted(str(p.relative_to(smoke_tree)) for p in made)
     for path, entry in manifest.items():
