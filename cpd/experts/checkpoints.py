@@ -64,9 +64,13 @@ class TrainingState:
     @property
     def best(self) -> Evaluation | None:
         """The evaluation with the highest mean return (the earliest among ties)."""
-        if not self.evaluations:
-            return None
-        return max(self.evaluations, key=lambda e: (e.mean_return, -e.steps))
+        top = ranked(self.evaluations, 1)
+        return top[0] if top else None
+
+
+def ranked(evaluations: Sequence[Evaluation], k: int) -> list[Evaluation]:
+    """The ``k`` evaluations with the highest mean return, best first (earlier among ties)."""
+    return sorted(evaluations, key=lambda e: (-e.mean_return, e.steps))[:k]
 
 
 def capture_rng(env: DummyVecEnv) -> dict[str, Any]:

@@ -18,16 +18,11 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
-from cpd.experts.checkpoints import Evaluation
+from cpd.experts.checkpoints import Evaluation, ranked
 from cpd.store.models import ZIP_EPOCH, save_model
 from cpd.store.provenance import atomic_path
 
 RANKING = "ranking.json"
-
-
-def ranked(evaluations: Sequence[Evaluation], k: int) -> list[Evaluation]:
-    """The ``k`` evaluations with the highest mean return, best first (earlier among ties)."""
-    return sorted(evaluations, key=lambda e: (-e.mean_return, e.steps))[:k]
 
 
 def member_name(steps: int) -> str:

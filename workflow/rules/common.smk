@@ -354,7 +354,7 @@ def avg_vs_memory_inputs():
 def cpd_results():
     """Every table and figure of the continual-distillation stage."""
     replay = [s for s in CONFIG.strategies if s in REPLAY_STRATEGIES]
-    baselines = [s for s in CONFIG.strategies if s in STREAM_WITHOUT_M]
+    without_m = [s for s in CONFIG.strategies if s in STREAM_WITHOUT_M]
     return [
         *expand(list(CPD_TABLE.values()), M=CONFIG.memory_sizes),
         *LOSS_TABLE.values(),
@@ -363,7 +363,7 @@ def cpd_results():
         *PAPER_COMPARISON.values(),
         *(UNSEEN_TABLE.values() if CONFIG.unseen_objects else []),
         *expand(FIGURE["scores_replay"], strategy=replay, M=CONFIG.memory_sizes),
-        *expand(FIGURE["scores_baseline"], strategy=baselines),
+        *expand(FIGURE["scores_baseline"], strategy=without_m),
         *([FIGURE["avg_vs_memory"]] if replay else []),
         *expand(FIGURE["learning_curves"], object=CONFIG.objects),
     ]
@@ -378,8 +378,8 @@ def student_recordings():
 def cpd_run_outputs():
     """Every file of every run the tables use, and the experts' scores (for the manifest)."""
     replay = [s for s in CONFIG.strategies if s in REPLAY_STRATEGIES]
-    without_m = [*BASELINE_STRATEGIES, *(s for s in CONFIG.strategies if s in STREAM_WITHOUT_M)]
-    without_m = list(dict.fromkeys(without_m))
+    # Table II's bounds always, and the configured strategies that keep no episodes.
+    without_m = [s for s in dict.fromkeys([*BASELINE_STRATEGIES, *CONFIG.strategies]) if s in STREAM_WITHOUT_M]
     runs = range(CONFIG.runs)
     loss = CONFIG.distill.loss
     replay_files = [*CPD_RUN["replay"].values(), *students_after(CPD_RUN_DIR["replay"], CONFIG.objects)]
