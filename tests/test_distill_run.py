@@ -295,7 +295,7 @@ def test_dry_run_computes_baselines_once_for_every_memory_size(workflow_copy: Pa
     counts = _job_counts(result.stdout)
     replay = [s for s in config["strategies"] if s in REPLAY_STRATEGIES]
     without_m = [s for s in config["strategies"] if s not in REPLAY_STRATEGIES]
-    assert without_m == ["Naive", "Cumulative", "LwF"]
+    assert without_m == ["Naive", "Cumulative", "LwF", "OnlineEWC"]
     assert counts["distill_baseline"] == len(without_m) * config["runs"]  # once for both M
     assert counts["distill_replay"] == len(replay) * 2 * config["runs"]
     assert counts["table_cpd"] == 2

@@ -301,17 +301,18 @@ def test_memory_keeps_the_papers_share_of_a_demonstration(
 def test_the_workflows_strategy_lists_derive_from_the_traits():
     assert REPLAY_STRATEGIES == ("ReplayBR", "ReplayEX", "ReplayRP", "ReplayRPR")
     assert BASELINE_STRATEGIES == ("Naive", "Cumulative")
-    assert MEMORYLESS_STRATEGIES == ("Naive", "Cumulative", "Joint", "LwF")
-    assert STREAM_WITHOUT_M == ("Naive", "Cumulative", "LwF")
+    assert MEMORYLESS_STRATEGIES == ("Naive", "Cumulative", "Joint", "LwF", "OnlineEWC")
+    assert STREAM_WITHOUT_M == ("Naive", "Cumulative", "LwF", "OnlineEWC")
     assert PRIORITISED_STRATEGIES == ("ReplayRP", "ReplayRPR")
     # The package's own (a test may have loaded a strategy file of its own: test_config).
     stores = {n: c.stores for n, c in STRATEGIES.items() if c.__module__.startswith("cpd.")}
     assert stores == {
         **dict.fromkeys(("Cumulative", *REPLAY_STRATEGIES), "episodes"),
         **dict.fromkeys(("Naive", "Joint"), "nothing"),
-        "LwF": "parameters",
+        **dict.fromkeys(("LwF", "OnlineEWC"), "parameters"),
     }
-    assert [n for n, c in STRATEGIES.items() if not c.in_paper and n in stores] == ["LwF"]
+    ours = [n for n, c in STRATEGIES.items() if not c.in_paper and n in stores]
+    assert ours == ["LwF", "OnlineEWC"]
     for name, cls in STRATEGIES.items():
         if cls.keeps_memory:  # a replay strategy needs M; the others ignore it
             with pytest.raises(ValueError, match="memory_size_episodes"):

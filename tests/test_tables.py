@@ -142,6 +142,8 @@ def test_baselines_table(scores: dict[str, list[np.ndarray]]) -> None:
 
 def test_metrics_table(scores: dict[str, list[np.ndarray]]) -> None:
     metrics = tables.metrics_table({"Naive": scores["Naive"]}, STREAM, EXPERTS)
+    assert list(metrics.columns[:3]) == ["strategy", "stores", "metric"]
+    assert set(metrics["stores"]) == {"nothing"}
     by_name = metrics.set_index("metric")["mean"]
     assert by_name["avg"] == pytest.approx(170.0 / 3)
     assert by_name["final_avg"] == pytest.approx(20.0)

@@ -179,7 +179,7 @@ def _stream(strategy_name: str, tasks: list[Demonstrations]) -> tuple[PPO, list[
         with torch.no_grad():
             before.append(policy_gaussian(student.policy, torch.from_numpy(task.obs))[0].numpy())
         distill(student, strategy.training_data(task), "mse", epochs=40, batch_size=20, seed=i)
-        strategy.observe(student)
+        strategy.observe(student, "mse")
         strategy.update(task)
     return student, before
 
@@ -205,3 +205,79 @@ def test_lwf_keeps_the_previous_students_answers_on_the_new_states_without_stori
     assert gap(lwf_b, midpoint) < 0.25 * gap(naive_b, midpoint)
     assert action_error(lwf, first) < action_error(naive, first)
     assert make_strategy("LwF").memory == () and make_strategy("LwF").stores == "parameters"
+
+
+def test_output_curvature_is_each_losses_second_derivative_at_the_students_own_answer():
+    """The Gauss-Newton weights EWC's Fisher uses: MSE 2 on the mean (nothing on the
+    log-std), NLL 1/sigma^2, the paper's KL 1/sigma*^2 and 2 sigma^2/sigma*^2."""
+    from cpd.distill.ewc import output_curvature
+    from cpd.distill.losses import DETERMINISTIC_EXPERT_STD, get_loss
+
+    mean = torch.tensor([[0.3, -1.2], [0.0, 2.0]])
+    log_std = torch.tensor([[-0.5, 0.2], [-0.5, 0.2]])
+    variance = torch.exp(2 * log_std)
+    expected = {
+        "mse": (torch.full_like(mean, 2.0), torch.zeros_like(mean)),
+        "nll": (1 / variance, torch.zeros_like(mean)),
+        "kl": (
+            torch.full_like(mean, DETERMINISTIC_EXPERT_STD**-2),
+            2 * variance / DETERMINISTIC_EXPERT_STD**2,
+        ),
+    }
+    for name, (h_mean, h_log_std) in expected.items():
+        got_mean, got_log_std = output_curvature(get_loss(name), mean, log_std)
+        torch.testing.assert_close(got_mean, h_mean, rtol=1e-4, atol=1e-6, msg=name)
+        torch.testing.assert_close(got_log_std, h_log_std, rtol=1e-4, atol=1e-6, msg=name)
+
+
+def test_diagonal_fisher_equals_the_per_state_derivatives_one_by_one():
+    """The vectorised Jacobians against a loop of autograd calls, one state and one action
+    at a time: F_i = mean_x sum_j h_j (d mu_j / d theta_i)^2 under NLL (h = 1/sigma^2)."""
+    from cpd.distill.ewc import diagonal_fisher
+    from cpd.distill.losses import nll
+
+    student = make_student(OBSERVATION_SPACE, ACTION_SPACE, seed=1)
+    with torch.no_grad():
+        student.policy.log_std.copy_(torch.tensor([-0.5, 0.3]))
+    obs = make_task("a", 1.0, 7, seed=3).obs[:67]  # not a multiple of the chunk
+    fisher = diagonal_fisher(student.policy, obs, nll)
+    parameters = actor_parameters(student.policy)
+    expected = [torch.zeros_like(p) for p in parameters]
+    weights = torch.exp(-2 * student.policy.log_std.detach())
+    for state in torch.from_numpy(obs):
+        mean, _ = policy_gaussian(student.policy, state.reshape(1, -1))
+        for j in range(ACT_DIM):
+            grads = torch.autograd.grad(
+                mean[0, j], parameters, retain_graph=True, allow_unused=True
+            )
+            for total, grad in zip(expected, grads, strict=True):
+                if grad is not None:
+                    total += weights[j] * grad.pow(2) / len(obs)
+    for got, want in zip(fisher, expected, strict=True):
+        torch.testing.assert_close(got, want, rtol=1e-4, atol=1e-7)
+
+
+def test_online_ewc_holds_the_first_task_by_its_penalty_and_is_naive_without_it():
+    """Kirkpatrick et al.'s effect on the toy stream: the Fisher-weighted pull towards the
+    first task's parameters keeps that task (error under half of Naive's) at the cost of
+    the second (learned less well than by Naive); with lambda = 0 the run is Naive's, bit
+    for bit; nothing but parameters is kept."""
+    from cpd.distill.ewc import OnlineEWC
+
+    first, second = make_task("a", 1.0, 20, seed=0), make_task("b", -1.0, 20, seed=1)
+    held_out = make_task("a", 1.0, 20, seed=2)
+    naive, _ = _stream("Naive", [first, second])
+    ewc, _ = _stream("OnlineEWC", [first, second])
+    assert action_error(ewc, held_out) < 0.5 * action_error(naive, held_out)
+    assert action_error(ewc, second) > action_error(naive, second)
+
+    student = make_student(OBSERVATION_SPACE, ACTION_SPACE, seed=0)
+    free = OnlineEWC(seed=0, strength=0.0)
+    for i, task in enumerate([first, second]):
+        distill(student, free.training_data(task), "mse", epochs=40, batch_size=20, seed=i)
+        free.observe(student, "mse")
+        free.update(task)
+    pairs = zip(actor_parameters(student.policy), actor_parameters(naive.policy), strict=True)
+    for got, want in pairs:
+        torch.testing.assert_close(got, want, rtol=0, atol=0)
+    assert free.memory == () and OnlineEWC.stores == "parameters"

@@ -8,7 +8,7 @@ import cycle. No torch here: the workflow's rule files import the registry at pa
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any, ClassVar, Literal
 
@@ -67,11 +67,13 @@ class TrainingData:
 
     Every epoch covers ``current`` once. When ``memory`` is set, every minibatch is half
     ``current`` and half ``memory`` (replay); when it is None, minibatches are ``current``
-    only.
+    only. ``penalty``, when set, maps the student's policy to a scalar tensor that the
+    trainer adds to every minibatch's loss (a regulariser on parameters, as EWC's).
     """
 
     current: Transitions
     memory: Transitions | None = None
+    penalty: Callable[[Any], Any] | None = None
 
 
 @dataclass(frozen=True)
@@ -155,10 +157,11 @@ class Strategy(ABC):
         self._pending = None
         self.n_experiences += 1
 
-    def observe(self, student: Any) -> None:
-        """The student just trained on the pending experience, before ``update``: a strategy
-        that keeps parameters instead of data (:class:`cpd.distill.lwf.LwF`) reads it here;
-        the others keep nothing of it."""
+    def observe(self, student: Any, loss: str | Callable[..., Any]) -> None:
+        """The student just trained on the pending experience under ``loss`` (a name of
+        ``cpd.distill.losses.LOSSES`` or a loss function), before ``update``: a strategy
+        that keeps parameters instead of data (:class:`cpd.distill.lwf.LwF`,
+        :class:`cpd.distill.ewc.OnlineEWC`) reads it here; the others keep nothing of it."""
         return None
 
     @abstractmethod

@@ -16,6 +16,7 @@ introduction.
 from __future__ import annotations
 
 import copy
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -64,7 +65,7 @@ class LwF(Strategy):
         # The previous student's deterministic action is its mean: the target of MSE.
         return TrainingData(current, Transitions(experience.obs, mean, mean, log_std))
 
-    def observe(self, student: Any) -> None:
+    def observe(self, student: Any, loss: str | Callable[..., Any]) -> None:
         previous = copy.deepcopy(student.policy)
         previous.set_training_mode(False)
         self._observed = previous

@@ -350,7 +350,7 @@ def run_stream(
             seed=seeds.trainer[i],
             on_epoch=_EpochRecorder(i, experience.object_name, progress, train_log),
         )
-        continual_strategy.observe(student)
+        continual_strategy.observe(student, loss)
         continual_strategy.update(experience)
         save_model(student, files.students_after[i])
         row = evaluate_on_objects(

@@ -36,6 +36,7 @@ import numpy as np
 from cpd.config import PAPER_DEMO_EPISODES
 from cpd.demos.record import Demonstrations
 from cpd.distill.base import MemoryGroup, Priority, Strategy, TrainingData, Transitions
+from cpd.distill.ewc import OnlineEWC
 from cpd.distill.lwf import LwF
 
 __all__ = ["MemoryGroup", "Priority", "Strategy", "TrainingData", "Transitions"]
@@ -291,7 +292,7 @@ class ReplayRPR(ReplayRP):
 
 STRATEGIES: dict[str, type[Strategy]] = {
     cls.name: cls
-    for cls in (Naive, Cumulative, Joint, ReplayBR, ReplayEX, ReplayRP, ReplayRPR, LwF)
+    for cls in (Naive, Cumulative, Joint, ReplayBR, ReplayEX, ReplayRP, ReplayRPR, LwF, OnlineEWC)
 }
 """Every strategy by name: the package's, then those :func:`register_strategy` added."""
 

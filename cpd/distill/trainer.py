@@ -112,7 +112,8 @@ def distill(
     one of ``OPTIMIZERS`` (the authors: Adadelta, lr 1.0, 10 epochs, minibatch 100). The
     minibatch order comes from a torch generator seeded with ``seed``, so on one thread the
     same student, data and seed give bit-identical weights. Each epoch is logged (INFO) and
-    passed to ``on_epoch``. Returns the mean loss of each epoch.
+    passed to ``on_epoch``. Returns the mean loss of each epoch (``data.penalty``, when set,
+    is added to every minibatch's loss and counted in it).
     """
     loss_fn = get_loss(loss) if isinstance(loss, str) else loss
     if data.current.n_transitions == 0:
@@ -128,6 +129,7 @@ def distill(
     targets = (actions, action_mean, action_log_std)
     n_current = data.current.n_transitions
     n_memory = obs.shape[0] - n_current
+    penalty = data.penalty
 
     optim = make_optimizer(optimizer, actor_parameters(policy), lr)
     generator = torch.Generator().manual_seed(seed)
@@ -148,6 +150,8 @@ def distill(
                 offset += size
                 mean, log_std = policy_gaussian(policy, o)
                 batch_loss = loss_fn(mean, log_std, ExpertTargets(a, m, s))
+                if penalty is not None:
+                    batch_loss = batch_loss + penalty(policy)
                 optim.zero_grad(set_to_none=True)
                 batch_loss.backward()
                 optim.step()

@@ -217,7 +217,9 @@ def metrics_table(
     Metrics: ``avg`` (Avg row), ``final_avg`` (Avg after the last experience),
     ``forgetting`` (mean over objects), ``bwt`` (backward transfer), all degrees,
     and with ``expert_scores`` ``expert_ratio`` (mean over objects of the final
-    score over the expert's). Columns: strategy, metric, run statistics.
+    score over the expert's). Columns: strategy, what it keeps between experiences
+    (``stores``: episodes, parameters or nothing; the paper's privacy question), metric,
+    run statistics.
     """
     if len(stream) < 2:
         raise ValueError("forgetting and backward transfer need a stream of two or more")
@@ -236,7 +238,8 @@ def metrics_table(
         runs = _runs(scores[strategy], len(stream), strategy)
         for name, metric in metrics.items():
             values = [metric(s) for s in runs]
-            records.append(_cell({"strategy": strategy, "metric": name}, values))
+            keys = {"strategy": strategy, "stores": REGISTRY[strategy].stores, "metric": name}
+            records.append(_cell(keys, values))
     return pd.DataFrame.from_records(records)
 
 

@@ -60,7 +60,7 @@ distill:
   loss: kl
   priority: return
 
-strategies: [Naive, ReplayBR, ReplayRP, ReplayRPR, ReplayEX, Cumulative, LwF]
+strategies: [Naive, ReplayBR, ReplayRP, ReplayRPR, ReplayEX, Cumulative, LwF, OnlineEWC]
 memory_sizes: [100]
 losses: [mse, kl]
 runs: 1
