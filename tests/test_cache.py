@@ -240,6 +240,25 @@ def test_config_a_then_b_then_a_restores_from_the_cache(cached, tmp_path: Path) 
 
 
 @pytest.mark.slow
+def test_a_second_results_tree_restores_every_job_from_one_cache(cached, tmp_path: Path) -> None:
+    """Keys and provenance hold no places: an overlay that only renames ``results_dir``
+    restores every cacheable job of the table from the reference tree's entries (none is
+    computed and stored anew), and its table has the same bytes."""
+    reference, cache = cached
+    directory = fresh(tmp_path)
+    (directory / "elsewhere.yaml").write_text(
+        yaml.safe_dump({"results_dir": "results-elsewhere", "logs_dir": "logs/elsewhere"})
+    )
+    build(directory, "results-elsewhere/tables/cpd_M100.csv", cache, "elsewhere.yaml")
+    logs = [log.read_text() for log in (directory / "logs").rglob("*.log")]
+    computed = [text.splitlines()[0] for text in logs if "as cache entry" in text]
+    assert computed == [] and _restored(directory) >= 10, computed
+    assert (directory / "results-elsewhere/tables/cpd_M100.csv").read_bytes() == (
+        reference / TABLE
+    ).read_bytes()
+
+
+@pytest.mark.slow
 def test_an_altered_entry_is_set_aside_and_recomputed(cached, tmp_path: Path) -> None:
     reference, cache = cached
     scores = "cpd/ReplayBR/M100/kl/run0/scores.csv"

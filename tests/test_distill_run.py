@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import logging
+import os
 import re
 from dataclasses import asdict
 from pathlib import Path
@@ -117,7 +118,9 @@ def test_run_stream_writes_every_file(replay_run, demo_paths: list[Path]) -> Non
     assert provenance["code_hash"] == "c0de"
     assert provenance["config"]["memory_size"] == 1
     assert provenance["config"]["memory_episodes"] == 1  # the share 1/1000 of 3, at least 1
-    assert provenance["inputs"] == {str(p): sha256_file(p) for p in demo_paths}
+    assert provenance["inputs"] == {
+        Path(os.path.relpath(p, files.meta.parent)).as_posix(): sha256_file(p) for p in demo_paths
+    }
     assert meta["seeds"]["student"] == RunSeeds.derive(0, 2, EVAL.seed).student
     # M = 1 episode holds 100 transitions: all 60 of cube, replayed while training on rect.
     assert meta["training_transitions"] == [

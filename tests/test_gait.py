@@ -146,7 +146,7 @@ def test_a_residual_expert_trains_from_its_gait(tmp_path: Path) -> None:
             for name in ("best.zip", "final.zip", "evals.csv", "m.json", "t.json", "top.zip")
         )
     )
-    provenance = make_provenance("train_expert", {"x": 1}, "code", 0, [files.gait])
+    provenance = make_provenance("train_expert", {"x": 1}, "code", 0, [files.gait], at=expert.meta)
     result = train_expert(
         "cube",
         0,

@@ -34,10 +34,15 @@ def test_config_hash_ignores_key_order() -> None:
 
 
 def test_provenance_records_inputs_and_flattens(tmp_path: Path) -> None:
-    upstream = tmp_path / "model.zip"
+    upstream = tmp_path / "experts" / "model.zip"
+    upstream.parent.mkdir()
     upstream.write_bytes(b"weights")
-    record = make_provenance("demos", {"episodes": 2}, "c0de", seed=3, inputs=[upstream])
-    assert record.inputs == {str(upstream): hashlib.sha256(b"weights").hexdigest()}
+    at = tmp_path / "demos" / "cube.h5"
+    record = make_provenance("demos", {"episodes": 2}, "c0de", seed=3, inputs=[upstream], at=at)
+    # Relative to the record's own file: the same bytes in any results tree.
+    assert record.inputs == {"../experts/model.zip": hashlib.sha256(b"weights").hexdigest()}
+    with pytest.raises(ValueError, match="at="):
+        make_provenance("demos", {}, "c0de", inputs=[upstream])
     assert record.config_hash == config_hash({"episodes": 2})
     flat = record.attributes()
     assert all(isinstance(v, str | int) for v in flat.values())
@@ -129,8 +134,9 @@ def _table_made_from(runs: list[str]) -> None:
         Path(run).write_text("score\n1\n")
     Path("results/tables").mkdir(parents=True, exist_ok=True)
     Path("results/tables/cpd_M100.csv").write_text("table\n")
-    record = make_provenance("table_cpd", {}, "c0de", inputs=runs)
-    Path("results/tables/cpd_M100.json").write_text(json.dumps({"provenance": record.to_dict()}))
+    sidecar = Path("results/tables/cpd_M100.json")
+    record = make_provenance("table_cpd", {}, "c0de", inputs=runs, at=sidecar)
+    sidecar.write_text(json.dumps({"provenance": record.to_dict()}))
 
 
 def test_a_table_is_set_aside_only_when_what_it_was_made_from_is_gone(

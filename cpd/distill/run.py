@@ -389,6 +389,7 @@ def run_stream(
         code,
         seed=run,
         inputs=demo_paths,
+        at=files.meta,
     )
     write_json(
         files.meta,

@@ -5,8 +5,8 @@ zips share their directory's ``meta.json``, a continual run's files share the
 run's ``meta.json``, a demonstration file carries its provenance in its HDF5
 root attributes, and a table its ``.json`` sidecar. :func:`provenance_of`
 knows those places, so :func:`verify` and :func:`lineage` work on any result.
-Recorded input paths are relative to the workflow's working directory (the
-``root`` of a :class:`ResultsTree`).
+Recorded input paths are relative to the directory of the file that records them
+(cpd.store.provenance.make_provenance); :attr:`Record.upstream` resolves them.
 """
 
 from __future__ import annotations
@@ -35,8 +35,16 @@ class Record:
 
     @property
     def inputs(self) -> dict[str, str]:
-        """Upstream file (relative to the workflow root) -> sha256 recorded when it was made."""
+        """Upstream file as recorded (relative to ``source``'s directory) -> its sha256."""
         return dict(self.provenance.get("inputs") or {})
+
+    @property
+    def upstream(self) -> dict[str, str]:
+        """Upstream file, as a path on the same footing as ``source`` -> its sha256."""
+        return {
+            os.path.normpath(os.path.join(self.source.parent, recorded)): sha256
+            for recorded, sha256 in self.inputs.items()
+        }
 
 
 def _json_provenance(path: Path) -> dict[str, Any] | None:
@@ -112,7 +120,7 @@ def made_from_as_recorded(chain: Mapping[str, Iterable[str]]) -> dict[str, list[
         if os.path.exists(output) and not all(os.path.exists(path) for path in inputs):
             record = provenance_of(output)
             if record is not None and record.inputs:
-                inputs = sorted(record.inputs)
+                inputs = sorted(record.upstream)
         listed[output] = inputs
     return listed
 
@@ -219,8 +227,9 @@ def verify(directory: str | os.PathLike[str]) -> Verification:
         record = provenance_of(source)
         if record is None:
             continue
-        for upstream, sha256 in record.inputs.items():
-            path = root / upstream
+        for upstream_path, sha256 in record.upstream.items():
+            path = Path(upstream_path)
+            upstream = os.path.relpath(path, root)
             if not path.is_file():
                 result.stale_inputs.append(f"{source.relative_to(root)}: {upstream} is gone")
             elif sha256_file(path) != sha256:
@@ -279,7 +288,9 @@ def lineage(
         node.seen_before = bool(record.inputs)
         return node
     seen.add(key)
-    node.children = [lineage(upstream, root, seen) for upstream in sorted(record.inputs)]
+    node.children = [
+        lineage(os.path.relpath(upstream, root), root, seen) for upstream in sorted(record.upstream)
+    ]
     return node
 
 

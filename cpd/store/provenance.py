@@ -124,15 +124,30 @@ def make_provenance(
     code: str,
     seed: int | None = None,
     inputs: Iterable[str | os.PathLike[str]] = (),
+    *,
+    at: str | os.PathLike[str] | None = None,
 ) -> Provenance:
-    """A :class:`Provenance` for ``stage``, hashing ``config`` and every file in ``inputs``."""
+    """A :class:`Provenance` for ``stage``, hashing ``config`` and every file in ``inputs``.
+
+    ``at`` is the file the record will be written to; each input is recorded by its path
+    relative to that file's directory (``../experts/cube/selected_model.zip``), never by
+    the results directory's name, so the same job in another results tree or clone writes
+    the same bytes and the output cache restores it there. Required when there are inputs.
+    """
+    inputs = list(inputs)
+    if inputs and at is None:
+        raise ValueError(f"{stage}: inputs are recorded relative to the record's file; pass at=")
+    base = os.path.dirname(os.fspath(at)) if at is not None else "."
     return Provenance(
         stage=stage,
         config_hash=config_hash(config),
         code_hash=code,
         seed=seed,
         config=canonical(config),
-        inputs={os.fspath(path): sha256_file(path) for path in inputs},
+        inputs={
+            Path(os.path.relpath(os.fspath(path), base or ".")).as_posix(): sha256_file(path)
+            for path in inputs
+        },
     )
 
 
@@ -238,7 +253,8 @@ def write_table_provenance(
 ) -> None:
     """A table's provenance sidecar: the settings it used and the sha256 of every input."""
     write_json(
-        path, {"provenance": make_provenance(stage, settings, code, inputs=inputs).to_dict()}
+        path,
+        {"provenance": make_provenance(stage, settings, code, inputs=inputs, at=path).to_dict()},
     )
 
 

@@ -42,6 +42,7 @@ def compute() -> None:
         snakemake.params.code,
         seed=seed,
         inputs=[snakemake.input.model, snakemake.input.selection],
+        at=snakemake.output.meta,
     )
     selection = json.loads(Path(snakemake.input.selection).read_text())
     write_json(

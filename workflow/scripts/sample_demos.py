@@ -45,6 +45,7 @@ def compute() -> None:
         snakemake.params.code,
         seed=demos_config.seed,
         inputs=[snakemake.input.model, snakemake.input.selection],
+        at=snakemake.output[0],
     )
     write_demos(
         snakemake.output[0],

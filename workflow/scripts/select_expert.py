@@ -44,5 +44,6 @@ provenance = make_provenance(
     },
     params.code,
     inputs=list(snakemake.input.tops),
+    at=snakemake.output.selection,
 )
 write_json(snakemake.output.selection, {**selection.to_dict(), "provenance": provenance.to_dict()})

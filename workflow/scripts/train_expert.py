@@ -38,7 +38,12 @@ def compute() -> None:
         ExpertFiles(**{name: Path(path) for name, path in snakemake.output.items()}),
         Path(params.checkpoint_dir),
         make_provenance(
-            "train_expert", {**settings, "physics": params.physics}, params.code, seed, inputs
+            "train_expert",
+            {**settings, "physics": params.physics},
+            params.code,
+            seed,
+            inputs,
+            at=snakemake.output.meta,
         ),
         residual=residual,
         top_k=int(params.top_k),
