@@ -2,8 +2,10 @@
 roll out a policy, manage the output cache.
 
 Each subcommand is a thin layer over a library function (``cpd.store.lineage``,
-``cpd.sim.evaluate``, ``cpd.recordings.record``); exit status 0 means clean, 1 a mismatch or
-failure that the message names.
+``cpd.sim.evaluate``, ``cpd.recordings.record``). Exit status, the same for every command:
+0 clean; 1 a check that found a problem (``verify``, ``diff``, ``check-config``, ``cache
+verify``), which the output names; 2 an error (a missing or unreadable input, bad
+arguments, as argparse's own), named on stderr.
 """
 
 from __future__ import annotations
@@ -17,18 +19,21 @@ from typing import Any
 
 from cpd.store.lineage import lineage, provenance_of, render, verify
 
+FOUND, ERROR = 1, 2
+"""Exit statuses: a check found a problem; the command could not do what it was asked."""
+
 
 def _verify(args: argparse.Namespace) -> int:
     result = verify(args.results)
     print(result.report())
-    return 0 if result.ok else 1
+    return 0 if result.ok else FOUND
 
 
 def _lineage(args: argparse.Namespace) -> int:
     path = Path(args.artifact)
     if not path.exists():
         print(f"cpd lineage: no such file: {path}", file=sys.stderr)
-        return 1
+        return ERROR
     tree = lineage(path, args.root)
     if tree.stage is None:
         print(
@@ -36,7 +41,7 @@ def _lineage(args: argparse.Namespace) -> int:
             "(tables, runs, demonstrations, experts and their models have one)",
             file=sys.stderr,
         )
-        return 1
+        return ERROR
     print(render(tree))
     return 0
 
@@ -70,7 +75,7 @@ def _rollout(args: argparse.Namespace) -> int:
     model = Path(args.model)
     if not model.is_file():
         print(f"cpd rollout: no such model: {model}", file=sys.stderr)
-        return 1
+        return ERROR
     physics = model_physics(model)
     physics.setdefault("reset_mode", "settle")  # recorded since reset modes exist
     physics.setdefault("gait_clock", [])  # recorded since gait clocks exist
@@ -98,7 +103,7 @@ def _check_config(args: argparse.Namespace) -> int:
         config = check_config(paths)
     except ConfigError as error:
         print(f"cpd check-config: {error}", file=sys.stderr)
-        return 1
+        return FOUND
     print(
         f"{' + '.join(paths)}: valid; scale {scale_name(config['results_dir'])}, "
         f"results_dir {config['results_dir']}"
@@ -141,9 +146,9 @@ def _diff(args: argparse.Namespace) -> int:
         result = diff_results(args.a, args.b)
     except (OSError, ValueError) as error:
         print(f"cpd diff: {error}", file=sys.stderr)
-        return 2
+        return ERROR
     print(result.report(args.a, args.b))
-    return 0 if result.empty else 1
+    return 0 if result.empty else FOUND
 
 
 def _cache_prune(args: argparse.Namespace) -> int:
@@ -169,17 +174,10 @@ def _cache_verify(args: argparse.Namespace) -> int:
     for entry, problem in bad:
         print(f"bad entry {entry}: {problem}{' (removed)' if args.remove else ''}")
     print(f"{cache.directory}: {checked} entries checked, {len(bad)} bad")
-    return 1 if bad and not args.remove else 0
+    return FOUND if bad and not args.remove else 0
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
-        prog="cpd",
-        description="Verify a results tree, trace a result's lineage, compare two trees, "
-        "roll out a policy, manage the output cache.",
-    )
-    commands = parser.add_subparsers(dest="command", required=True)
-
+def _verify_parser(commands: Any) -> None:
     check = commands.add_parser(
         "verify",
         help="check a results tree against its manifest",
@@ -190,6 +188,8 @@ def build_parser() -> argparse.ArgumentParser:
     check.add_argument("results", nargs="?", default="results", help="results directory")
     check.set_defaults(run=_verify)
 
+
+def _lineage_parser(commands: Any) -> None:
     trace = commands.add_parser(
         "lineage",
         help="the artifacts that made a result",
@@ -202,6 +202,8 @@ def build_parser() -> argparse.ArgumentParser:
     trace.add_argument("--root", default=".", help="workflow directory the paths start from")
     trace.set_defaults(run=_lineage)
 
+
+def _rollout_parser(commands: Any) -> None:
     roll = commands.add_parser(
         "rollout",
         help="roll out an expert or student",
@@ -222,6 +224,8 @@ def build_parser() -> argparse.ArgumentParser:
     roll.add_argument("--init-noise", type=float, help="override the recorded start noise")
     roll.set_defaults(run=_rollout)
 
+
+def _check_config_parser(commands: Any) -> None:
     config_check = commands.add_parser(
         "check-config",
         help="check config files as the workflow would read them",
@@ -236,6 +240,8 @@ def build_parser() -> argparse.ArgumentParser:
     )
     config_check.set_defaults(run=_check_config)
 
+
+def _plan_parser(commands: Any) -> None:
     estimate = commands.add_parser(
         "plan",
         help="what a snakemake command will cost, before it starts",
@@ -250,6 +256,8 @@ def build_parser() -> argparse.ArgumentParser:
     )
     estimate.set_defaults(run=_plan)
 
+
+def _set_aside_parser(commands: Any) -> None:
     aside = commands.add_parser(
         "set-aside",
         help="list (or remove) the corrupt and stale files the workflow moved aside",
@@ -261,6 +269,8 @@ def build_parser() -> argparse.ArgumentParser:
     aside.add_argument("--remove", action="store_true", help="delete them")
     aside.set_defaults(run=_set_aside)
 
+
+def _diff_parser(commands: Any) -> None:
     compare = commands.add_parser(
         "diff",
         help="what differs between two results trees",
@@ -274,6 +284,8 @@ def build_parser() -> argparse.ArgumentParser:
     compare.add_argument("b", help="another results directory")
     compare.set_defaults(run=_diff)
 
+
+def _cache_parser(commands: Any) -> None:
     cache = commands.add_parser(
         "cache",
         help="manage the output cache",
@@ -303,6 +315,30 @@ def build_parser() -> argparse.ArgumentParser:
     )
     check_cache.add_argument("--remove", action="store_true", help="delete the bad entries")
     check_cache.set_defaults(run=_cache_verify)
+
+
+COMMANDS = (
+    _verify_parser,
+    _lineage_parser,
+    _rollout_parser,
+    _check_config_parser,
+    _plan_parser,
+    _set_aside_parser,
+    _diff_parser,
+    _cache_parser,
+)
+"""Each subcommand's parser, in ``cpd --help``'s order."""
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="cpd",
+        description="Verify a results tree, trace a result's lineage, compare two trees, "
+        "roll out a policy, manage the output cache.",
+    )
+    commands = parser.add_subparsers(dest="command", required=True)
+    for add in COMMANDS:
+        add(commands)
     return parser
 
 
@@ -317,7 +353,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return args.run(args)
     except (FileNotFoundError, ValueError, PermissionError) as error:
         print(f"cpd {args.command}: {error}", file=sys.stderr)
-        return 1
+        return ERROR
 
 
 if __name__ == "__main__":

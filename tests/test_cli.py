@@ -35,7 +35,7 @@ def test_help_names_every_subcommand() -> None:
 def test_verify_names_a_malformed_manifest(tmp_path: Path, capsys, manifest: str, message: str):
     (tmp_path / "r").mkdir()
     (tmp_path / "r" / "manifest.json").write_text(manifest)
-    assert main(["verify", str(tmp_path / "r")]) == 1
+    assert main(["verify", str(tmp_path / "r")]) == 2  # an unreadable input: an error
     assert message in capsys.readouterr().err
 
 
@@ -45,11 +45,11 @@ def test_lineage_refuses_paths_outside_the_workflow_and_non_artifacts(
     outside = tmp_path / "elsewhere.csv"
     outside.write_text("a\n")
     (tmp_path / "work").mkdir()
-    assert main(["lineage", str(outside), "--root", str(tmp_path / "work")]) == 1
+    assert main(["lineage", str(outside), "--root", str(tmp_path / "work")]) == 2
     assert "is outside the workflow directory" in capsys.readouterr().err
     note = tmp_path / "work" / "notes.txt"
     note.write_text("x\n")
-    assert main(["lineage", str(note), "--root", str(tmp_path / "work")]) == 1
+    assert main(["lineage", str(note), "--root", str(tmp_path / "work")]) == 2
     assert "has no provenance record" in capsys.readouterr().err
 
 
@@ -141,4 +141,4 @@ def test_rollout_uses_the_recorded_physics(smoke_tree: Path, tmp_path: Path, cap
     # The recording replays episode 0: the same score.
     evaluated = re.search(r"episode 0: score (\S+) deg", printed).group(1)
     assert re.search(r"recorded episode 0 to .* \(score (\S+) deg\)", printed).group(1) == evaluated
-    assert main(["rollout", str(tmp_path / "none.zip"), "--object", "cube"]) == 1
+    assert main(["rollout", str(tmp_path / "none.zip"), "--object", "cube"]) == 2

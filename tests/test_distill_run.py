@@ -139,7 +139,7 @@ def test_student_loads_with_ppo(replay_run) -> None:
 def test_same_inputs_give_identical_scores(
     replay_run, demo_paths: list[Path], tmp_path: Path, caplog: pytest.LogCaptureFixture
 ) -> None:
-    caplog.set_level(logging.INFO, logger="cpd.distill.run")
+    caplog.set_level(logging.INFO, logger="cpd.distill")
     again = run_stream(
         demo_paths, "ReplayRP", 1, "kl", 0, DISTILL, EVAL, PHYSICS, tmp_path, code="c0de"
     )

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from cpd.results.claims import CLAIMS, comparable_margin
 from cpd.results.findings import (
     INCONCLUSIVE,
     NOT_MEASURED,
@@ -13,7 +14,6 @@ from cpd.results.findings import (
     Evidence,
     avg_rows,
     check_findings,
-    comparable_margin,
     score_matrices,
     setting_values,
 )
@@ -87,6 +87,7 @@ def _evidence(rows, runs=4, noise=2.0, smoke=False, seed=7) -> Evidence:
 def test_the_paper_like_scores_reproduce_every_finding_and_carry_the_papers_words() -> None:
     findings = check_findings(_evidence(_paper_like()))
     assert [f.claim.title for f in findings] == TITLES
+    assert [claim(STREAM, SIZES).title for claim in CLAIMS] == TITLES  # one function each
     assert [f.verdict for f in findings] == [REPRODUCED] * 6, [f.reason for f in findings]
     assert "averaged task score gradually decreases" in findings[0].claim.quote
 

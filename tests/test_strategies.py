@@ -25,8 +25,8 @@ from cpd.distill.strategies import (
     ReplayRPR,
     Strategy,
     concatenate_experiences,
+    episodes_kept,
     make_strategy,
-    memory_episodes,
 )
 
 T = 4  # transitions per episode
@@ -105,7 +105,7 @@ def test_replay_br_keeps_a_uniform_subset():
     n_draws, n = 2000, experience.n_transitions
     kept_first, kept_shrunk = np.zeros(n), np.zeros(n)
     for seed in range(n_draws):
-        strategy = ReplayBR(memory_size_episodes=2, episode_length=T, seed=seed)
+        strategy = ReplayBR(memory_episodes=2, episode_length=T, seed=seed)
         (_, first), (_, shrunk) = run_stream(strategy, [experience, other])
         kept_first[first[0].rows] += 1
         kept_shrunk[shrunk[0].rows] += 1
@@ -115,7 +115,7 @@ def test_replay_br_keeps_a_uniform_subset():
 
 def test_replay_rp_keeps_the_highest_return_episodes():
     experience = make_experience("a", 5, seed=0, returns=[3.0, -7.0, 12.0, 0.5, 9.0])
-    strategy = ReplayRP(memory_size_episodes=2, episode_length=T)
+    strategy = ReplayRP(memory_episodes=2, episode_length=T)
     history = run_stream(
         strategy, [experience, make_experience("b", 5, 1), make_experience("c", 5, 2)]
     )
@@ -195,7 +195,7 @@ def test_replay_strategies_train_on_the_full_current_experience_plus_memory():
 
 
 def test_replay_ex_trains_on_its_subsampled_buffer_only():
-    strategy = ReplayEX(memory_size_episodes=3, episode_length=T, seed=0)
+    strategy = ReplayEX(memory_episodes=3, episode_length=T, seed=0)
     for k, (data, memory) in enumerate(run_stream(strategy, STREAM), start=1):
         assert data.memory is None
         np.testing.assert_array_equal(
@@ -271,7 +271,7 @@ def test_factory_names_and_errors():
     assert make_strategy("ReplayBR", 10).capacity == 1000
     with pytest.raises(ValueError, match="valid strategies: Naive, Cumulative"):
         make_strategy("GEM", 10)
-    with pytest.raises(ValueError, match="memory_size_episodes"):
+    with pytest.raises(ValueError, match="memory_episodes"):
         make_strategy("ReplayBR")
     with pytest.raises(ValueError, match="valid priorities"):
         make_strategy("ReplayRP", 10, priority="reward")
@@ -295,7 +295,7 @@ def test_memory_keeps_the_papers_share_of_a_demonstration(
 ) -> None:
     """M counts episodes of the paper's 1000-episode demonstration: 10 / 100 / 1000 keep
     1% / 10% / 100% of any demonstration, and never nothing."""
-    assert memory_episodes(memory_size, demo_episodes) == kept
+    assert episodes_kept(memory_size, demo_episodes) == kept
 
 
 def test_the_workflows_strategy_lists_derive_from_the_traits():
@@ -315,7 +315,7 @@ def test_the_workflows_strategy_lists_derive_from_the_traits():
     assert ours == ["LwF", "OnlineEWC"]
     for name, cls in STRATEGIES.items():
         if cls.keeps_memory:  # a replay strategy needs M; the others ignore it
-            with pytest.raises(ValueError, match="memory_size_episodes"):
+            with pytest.raises(ValueError, match="memory_episodes"):
                 make_strategy(name)
         else:
             assert make_strategy(name, 10).memory == ()

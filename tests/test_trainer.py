@@ -155,7 +155,7 @@ def test_naive_forgets_the_first_task_while_cumulative_and_replay_keep_it():
     held_out_a = make_task("a", 1.0, 20, seed=2)
     errors = {}
     for name in ["Naive", "Cumulative", "ReplayBR"]:
-        strategy = make_strategy(name, memory_size_episodes=5, episode_length=T, seed=0)
+        strategy = make_strategy(name, memory_episodes=5, episode_length=T, seed=0)
         student = make_student(OBSERVATION_SPACE, ACTION_SPACE, seed=0)
         for experience in (task_a, task_b):
             data = strategy.training_data(experience)

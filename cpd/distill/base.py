@@ -120,7 +120,7 @@ class Strategy(ABC):
     @classmethod
     def build(
         cls,
-        memory_size_episodes: int | None,
+        memory_episodes: int | None,
         episode_length: int,
         seed: int,
         priority: Priority,

@@ -162,7 +162,7 @@ class OnlineEWC(Strategy):
     @classmethod
     def build(
         cls,
-        memory_size_episodes: int | None,
+        memory_episodes: int | None,
         episode_length: int,
         seed: int,
         priority: Any,

@@ -16,37 +16,26 @@ import os
 import shutil
 import time
 from collections.abc import Mapping, Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
-import gymnasium as gym
 import numpy as np
+from stable_baselines3 import PPO
 
 from cpd.config import PAPER_DEMO_EPISODES, DistillConfig, EvalConfig, PhysicsConfig
-from cpd.demos.format import Demonstrations, load_checked_demos
-from cpd.distill import (
-    EpochLog,
-    concatenate_experiences,
-    distill,
-    get_loss,
-    make_strategy,
-    make_student,
-)
+from cpd.distill import distill, get_loss, make_strategy, make_student
+from cpd.distill.base import Strategy
 from cpd.distill.losses import DETERMINISTIC_EXPERT_STD
-from cpd.distill.scores import (
-    JOINT,
-    JOINT_EXPERIENCE,
-    ScoreMatrix,
-    write_episode_scores,
-    write_scores,
-)
+from cpd.distill.progress import EpochRecord, EpochRecorder, Progress
+from cpd.distill.scores import ScoreMatrix, write_episode_scores, write_scores
 from cpd.distill.settings import (
     MEMORYLESS_STRATEGIES,
     PRIORITISED_STRATEGIES,
     relevant_distill_settings,
 )
-from cpd.distill.strategies import memory_episodes
+from cpd.distill.strategies import episodes_kept
+from cpd.distill.stream import Stream, load_stream
 from cpd.distill.student import DeterministicActor
 from cpd.seeds import (
     STRATEGY_STREAM,
@@ -56,10 +45,7 @@ from cpd.seeds import (
     expert_evaluation_seed,
 )
 from cpd.sim import EPISODE_STEPS
-from cpd.sim.evaluate import (
-    evaluate_on_objects,
-    make_env,
-)
+from cpd.sim.evaluate import evaluate_on_objects
 from cpd.store.models import save_model
 from cpd.store.provenance import atomic_path, make_provenance, sha256_file, write_json
 from cpd.store.rows import write_rows
@@ -136,19 +122,6 @@ class RunFiles:
 
 
 @dataclass(frozen=True)
-class EpochRecord:
-    """One row of ``train_log.csv``."""
-
-    experience: int
-    trained_on: str
-    epoch: int
-    loss: float
-    samples: int
-    samples_per_s: float
-    seconds: float
-
-
-@dataclass(frozen=True)
 class RunResult:
     """What one continual run produced; the same numbers are in ``files``."""
 
@@ -176,19 +149,6 @@ def check_memory_size(strategy: str, memory_size: int | None) -> None:
         )
 
 
-def _demo_episodes(
-    experiences: Sequence[Demonstrations], demo_paths: Sequence[str | os.PathLike[str]]
-) -> int:
-    """Episodes per demonstration, equal across the stream (M is a share of one)."""
-    counts = {str(path): e.n_episodes for e, path in zip(experiences, demo_paths, strict=True)}
-    if len(set(counts.values())) != 1:
-        raise ValueError(
-            "every demonstration of a stream must have the same number of episodes, since"
-            f" the memory size is a share of one: {counts}"
-        )
-    return next(iter(counts.values()))
-
-
 def distill_config_for(strategy: str, loss: str, settings: Mapping[str, Any]) -> DistillConfig:
     """The ``DistillConfig`` of a run from ``relevant_distill_settings`` and its loss."""
     if strategy in PRIORITISED_STRATEGIES and "priority" not in settings:
@@ -197,64 +157,27 @@ def distill_config_for(strategy: str, loss: str, settings: Mapping[str, Any]) ->
 
 
 @dataclass
-class _Progress:
-    """Progress lines: per epoch with the experience's training ETA, per experience with
-    the run's ETA (experiences counted as equal shares, evaluation included)."""
+class _Run:
+    """One run set up and ready to train: everything ``run_stream`` prepared."""
 
     label: str
-    n_experiences: int
-    epochs: int
-    start: float = field(default_factory=time.monotonic)
-
-    def epoch(self, experience: int, log: EpochLog) -> None:
-        logger.info(
-            "%s: experience %d/%d, epoch %d/%d, loss %.4g, %.0f samples/s, training ETA %.0f s",
-            self.label,
-            experience + 1,
-            self.n_experiences,
-            log.epoch,
-            self.epochs,
-            log.mean_loss,
-            log.samples_per_s,
-            (self.epochs - log.epoch) * log.seconds,
-        )
-
-    def experience(self, experience: int, scores: str) -> None:
-        elapsed = time.monotonic() - self.start
-        remaining = self.n_experiences - experience - 1
-        logger.info(
-            "%s: experience %d/%d done, scores [deg] %s; elapsed %.0f s, ETA %.0f s",
-            self.label,
-            experience + 1,
-            self.n_experiences,
-            scores,
-            elapsed,
-            elapsed / (experience + 1) * remaining,
-        )
+    stream: Stream
+    memory_episodes: int | None  # episodes a memory of size M keeps; None without M
+    seeds: RunSeeds
+    files: RunFiles
+    strategy: Strategy
+    student: PPO
+    progress: Progress
 
 
 @dataclass(frozen=True)
-class _EpochRecorder:
-    """The trainer's ``on_epoch``: a ``train_log`` row and a progress line per epoch."""
+class _Trained:
+    """What the loop over experiences produced, before anything is written."""
 
-    experience: int
-    trained_on: str
-    progress: _Progress
-    records: list[EpochRecord]
-
-    def __call__(self, log: EpochLog) -> None:
-        self.records.append(
-            EpochRecord(
-                self.experience,
-                self.trained_on,
-                log.epoch,
-                log.mean_loss,
-                log.samples,
-                log.samples_per_s,
-                log.seconds,
-            )
-        )
-        self.progress.epoch(self.experience, log)
+    scores: np.ndarray  # (experiences, objects), degrees
+    episodes: np.ndarray  # (experiences, objects, evaluation episodes)
+    train_log: tuple[EpochRecord, ...]
+    data_sizes: tuple[dict[str, int], ...]
 
 
 def run_stream(
@@ -273,53 +196,79 @@ def run_stream(
     """Distil the demonstrations at ``demo_paths`` (stream order) into one blank student.
 
     ``memory_size`` is M for the replay strategies (episodes of a paper-sized
-    demonstration; ``memory_episodes`` gives what is kept) and must be None for Naive,
+    demonstration; ``episodes_kept`` gives what is kept) and must be None for Naive,
     Cumulative and Joint. ``distill_cfg.loss`` is ignored in favour of ``loss``. After each
     experience ``i`` the student is written to ``student_after_{i}_{object}.zip`` and
     evaluated with deterministic actions for ``eval_cfg.episodes`` episodes on every object;
     at the end ``student.zip``, ``scores.csv``, ``train_log.csv`` and ``meta.json`` (with
     provenance; ``code`` is the caller's hash of the code run) are written, each atomically.
     """
+    start = time.monotonic()
+    prepared = _prepare(
+        demo_paths, strategy, memory_size, loss, run, distill_cfg, eval_cfg, physics_cfg, out_dir
+    )
+    trained = _train_and_evaluate(prepared, loss, distill_cfg, eval_cfg, physics_cfg)
+    matrix = ScoreMatrix(prepared.stream.names, prepared.stream.objects, trained.scores)
+    _write(prepared, trained, matrix)
+    wall_s = time.monotonic() - start
+    config = {
+        "strategy": strategy,
+        "memory_size": memory_size,
+        "memory_episodes": prepared.memory_episodes,
+        "loss": loss,
+        "run": run,
+        "stream": list(prepared.stream.objects),
+        "distill": relevant_distill_settings(strategy, asdict(distill_cfg)),
+        "eval": asdict(eval_cfg),
+        "physics": asdict(physics_cfg),
+    }
+    provenance = make_provenance(
+        "distill", config, code, seed=run, inputs=demo_paths, at=prepared.files.meta
+    )
+    _write_meta(prepared, trained, provenance.to_dict(), wall_s)
+    out = prepared.files.scores.parent
+    logger.info("%s: done in %.0f s, wrote %s", prepared.label, wall_s, out)
+    return RunResult(matrix, prepared.seeds, prepared.files, trained.train_log, wall_s)
+
+
+def _prepare(
+    demo_paths: Sequence[str | os.PathLike[str]],
+    strategy: str,
+    memory_size: int | None,
+    loss: str,
+    run: int,
+    distill_cfg: DistillConfig,
+    eval_cfg: EvalConfig,
+    physics_cfg: PhysicsConfig,
+    out_dir: str | os.PathLike[str],
+) -> _Run:
+    """Check the settings and the stream, then the blank student and the strategy."""
     check_memory_size(strategy, memory_size)
     get_loss(loss)
-    start = time.monotonic()
-    experiences = [load_checked_demos(path) for path in demo_paths]
-    objects = _stream_objects(experiences, demo_paths)
-    stream = (
-        [concatenate_experiences(experiences, JOINT_EXPERIENCE)]
-        if strategy == JOINT
-        else experiences
-    )
-    names = tuple(e.object_name for e in stream)
-    seeds = RunSeeds.derive(run, len(stream), eval_cfg.seed)
-    files = RunFiles.in_dir(out_dir, names)
-    kept = None
+    stream = load_stream(demo_paths, strategy, physics_cfg)
+    seeds = RunSeeds.derive(run, len(stream.experiences), eval_cfg.seed)
+    memory_episodes = None
     if memory_size is not None:
-        demo_episodes = _demo_episodes(experiences, demo_paths)
-        kept = memory_episodes(memory_size, demo_episodes)
+        demo_episodes = stream.episodes_per_demo()
+        memory_episodes = episodes_kept(memory_size, demo_episodes)
         logger.info(
             "M = %d: the memory keeps %d of a demonstration's %d episodes (%.0f%%, the"
             " paper's share M / %d)",
             memory_size,
-            kept,
+            memory_episodes,
             demo_episodes,
-            100 * kept / demo_episodes,
+            100 * memory_episodes / demo_episodes,
             PAPER_DEMO_EPISODES,
         )
     continual_strategy = make_strategy(
         strategy,
-        memory_size_episodes=kept,
+        memory_episodes=memory_episodes,
         episode_length=EPISODE_STEPS,
         seed=seeds.strategy,
         priority=distill_cfg.priority,
     )
-    observation_space, action_space = _spaces(objects[0], physics_cfg)
-    _check_shapes(experiences, demo_paths, observation_space, action_space)
-    student = make_student(observation_space, action_space, seeds.student)
-    actor = DeterministicActor(student)  # PPO.predict's actions, without its overhead
-
+    student = make_student(stream.observation_space, stream.action_space, seeds.student)
     label = f"{strategy}{'' if memory_size is None else f' M{memory_size}'} {loss} run {run}"
-    progress = _Progress(label, len(stream), distill_cfg.epochs)
     if loss == "kl":
         logger.info(
             "%s: the loss is the paper's KL to N(a*, sigma*^2) with sigma* = %g, so values "
@@ -327,12 +276,36 @@ def run_stream(
             label,
             DETERMINISTIC_EXPERT_STD,
         )
-    scores = np.zeros((len(stream), len(objects)), dtype=np.float64)
-    episodes = np.zeros((len(stream), len(objects), eval_cfg.episodes), dtype=np.float64)
+    return _Run(
+        label=label,
+        stream=stream,
+        memory_episodes=memory_episodes,
+        seeds=seeds,
+        files=RunFiles.in_dir(out_dir, stream.names),
+        strategy=continual_strategy,
+        student=student,
+        progress=Progress(label, len(stream.experiences), distill_cfg.epochs),
+    )
+
+
+def _train_and_evaluate(
+    prepared: _Run,
+    loss: str,
+    distill_cfg: DistillConfig,
+    eval_cfg: EvalConfig,
+    physics_cfg: PhysicsConfig,
+) -> _Trained:
+    """Per experience: distil, let the strategy observe and commit, save the student, score
+    it on every object of the stream."""
+    stream, student, strategy = prepared.stream, prepared.student, prepared.strategy
+    actor = DeterministicActor(student)  # PPO.predict's actions, without its overhead
+    shape = (len(stream.experiences), len(stream.objects))
+    scores = np.zeros(shape, dtype=np.float64)
+    episodes = np.zeros((*shape, eval_cfg.episodes), dtype=np.float64)
     train_log: list[EpochRecord] = []
     data_sizes: list[dict[str, int]] = []
-    for i, experience in enumerate(stream):
-        data = continual_strategy.training_data(experience)
+    for i, experience in enumerate(stream.experiences):
+        data = strategy.training_data(experience)
         data_sizes.append(
             {
                 "current": data.current.n_transitions,
@@ -347,99 +320,52 @@ def run_stream(
             batch_size=distill_cfg.batch_size,
             optimizer=distill_cfg.optimizer,
             lr=distill_cfg.lr,
-            seed=seeds.trainer[i],
-            on_epoch=_EpochRecorder(i, experience.object_name, progress, train_log),
+            seed=prepared.seeds.trainer[i],
+            on_epoch=EpochRecorder(i, experience.object_name, prepared.progress, train_log),
         )
-        continual_strategy.observe(student, loss)
-        continual_strategy.update(experience)
-        save_model(student, files.students_after[i])
+        strategy.observe(student, loss)
+        strategy.update(experience)
+        save_model(student, prepared.files.students_after[i])
         row = evaluate_on_objects(
-            actor, objects, physics_cfg, eval_cfg.episodes, seeds.evaluation[i]
+            actor, stream.objects, physics_cfg, eval_cfg.episodes, prepared.seeds.evaluation[i]
         )
-        scores[i] = [row[name].mean_score for name in objects]
-        episodes[i] = [row[name].scores for name in objects]
+        scores[i] = [row[name].mean_score for name in stream.objects]
+        episodes[i] = [row[name].scores for name in stream.objects]
         summary = ", ".join(
-            f"{name} {score:.1f}" for name, score in zip(objects, scores[i], strict=True)
+            f"{name} {score:.1f}" for name, score in zip(stream.objects, scores[i], strict=True)
         )
-        progress.experience(i, summary)
+        prepared.progress.experience(i, summary)
+    return _Trained(scores, episodes, tuple(train_log), tuple(data_sizes))
 
-    matrix = ScoreMatrix(names, objects, scores)
+
+def _write(prepared: _Run, trained: _Trained, matrix: ScoreMatrix) -> None:
+    """The final student, the score files and the training log, each atomically."""
+    files = prepared.files
     with atomic_path(files.student) as tmp:
         shutil.copyfile(files.students_after[-1], tmp)
     write_scores(files.scores, matrix)
-    write_episode_scores(files.episodes, matrix, episodes)
-    rows = [asdict(r) for r in train_log]
+    write_episode_scores(files.episodes, matrix, trained.episodes)
+    rows = [asdict(r) for r in trained.train_log]
     write_rows(
         files.train_log, TRAIN_LOG_COLUMNS, [{k: r[k] for k in TRAIN_LOG_COLUMNS} for r in rows]
     )
-    wall_s = time.monotonic() - start
-    provenance = make_provenance(
-        "distill",
-        {
-            "strategy": strategy,
-            "memory_size": memory_size,
-            "memory_episodes": kept,
-            "loss": loss,
-            "run": run,
-            "stream": list(objects),
-            "distill": relevant_distill_settings(strategy, asdict(distill_cfg)),
-            "eval": asdict(eval_cfg),
-            "physics": asdict(physics_cfg),
-        },
-        code,
-        seed=run,
-        inputs=demo_paths,
-        at=files.meta,
-    )
+
+
+def _write_meta(
+    prepared: _Run, trained: _Trained, provenance: dict[str, Any], wall_s: float
+) -> None:
+    """``meta.json`` (what made the run; equal inputs, equal bytes) and ``timing.json``."""
+    files = prepared.files
     write_json(
         files.meta,
         {
-            "provenance": provenance.to_dict(),
-            "seeds": asdict(seeds),
-            "experiences": list(names),
-            "objects": list(objects),
-            "training_transitions": data_sizes,
+            "provenance": provenance,
+            "seeds": asdict(prepared.seeds),
+            "experiences": list(prepared.stream.names),
+            "objects": list(prepared.stream.objects),
+            "training_transitions": list(trained.data_sizes),
             "students_sha256": {p.name: sha256_file(p) for p in files.students_after},
         },
     )
-    epochs = [{k: r[k] for k in TIMING_COLUMNS} for r in rows]
+    epochs = [{k: getattr(r, k) for k in TIMING_COLUMNS} for r in trained.train_log]
     write_json(files.timing, {"wall_s": wall_s, "epochs": epochs})
-    logger.info("%s: done in %.0f s, wrote %s", label, wall_s, files.scores.parent)
-    return RunResult(matrix, seeds, files, tuple(train_log), wall_s)
-
-
-def _stream_objects(
-    experiences: Sequence[Demonstrations], demo_paths: Sequence[str | os.PathLike[str]]
-) -> tuple[str, ...]:
-    if not experiences:
-        raise ValueError("run_stream needs at least one demonstration file")
-    objects = tuple(e.object_name for e in experiences)
-    if len(set(objects)) != len(objects):
-        described = ", ".join(f"{p} ({o})" for p, o in zip(demo_paths, objects, strict=True))
-        raise ValueError(f"each object may appear once in a stream, got {described}")
-    return objects
-
-
-def _spaces(object_name: str, physics: PhysicsConfig) -> tuple[gym.spaces.Box, gym.spaces.Box]:
-    """The task's spaces (the same for every object: the one-hot spans the whole catalog)."""
-    env = make_env(object_name, physics)
-    try:
-        return env.observation_space, env.action_space
-    finally:
-        env.close()
-
-
-def _check_shapes(
-    experiences: Sequence[Demonstrations],
-    demo_paths: Sequence[str | os.PathLike[str]],
-    observation_space: gym.spaces.Box,
-    action_space: gym.spaces.Box,
-) -> None:
-    for path, experience in zip(demo_paths, experiences, strict=True):
-        obs_dim, act_dim = experience.obs.shape[1], experience.actions.shape[1]
-        if (obs_dim,) != observation_space.shape or (act_dim,) != action_space.shape:
-            raise ValueError(
-                f"{path}: observations of size {obs_dim} and actions of size {act_dim}, "
-                f"the simulator has {observation_space.shape} and {action_space.shape}; "
-                "resample the demonstrations with the current simulator"
-            )

@@ -2,7 +2,7 @@
 
 One experience is one expert's ``Demonstrations``. A caller runs a stream as::
 
-    strategy = make_strategy("ReplayBR", memory_size_episodes=100, seed=0)
+    strategy = make_strategy("ReplayBR", memory_episodes=100, seed=0)
     for experience in stream:
         data = strategy.training_data(experience)  # what to distil from now
         distill(student, data, ...)
@@ -180,26 +180,28 @@ class _BalancedReplay(Strategy):
     @classmethod
     def build(
         cls,
-        memory_size_episodes: int | None,
+        memory_episodes: int | None,
         episode_length: int,
         seed: int,
         priority: Priority,
     ) -> Strategy:
-        if memory_size_episodes is None:
-            raise ValueError(f"strategy {cls.name} needs memory_size_episodes (M, in episodes)")
-        ranking = (priority,) if cls.ranks_episodes else ()
-        return cls(memory_size_episodes, episode_length, seed, *ranking)
-
-    def __init__(self, memory_size_episodes: int, episode_length: int = 100, seed: int = 0):
-        super().__init__()
-        if memory_size_episodes < 1 or episode_length < 1:
+        if memory_episodes is None:
             raise ValueError(
-                f"{self.name}: memory_size_episodes ({memory_size_episodes}) and "
+                f"strategy {cls.name} needs memory_episodes (the episodes its memory keeps)"
+            )
+        ranking = (priority,) if cls.ranks_episodes else ()
+        return cls(memory_episodes, episode_length, seed, *ranking)
+
+    def __init__(self, memory_episodes: int, episode_length: int = 100, seed: int = 0):
+        super().__init__()
+        if memory_episodes < 1 or episode_length < 1:
+            raise ValueError(
+                f"{self.name}: memory_episodes ({memory_episodes}) and "
                 f"episode_length ({episode_length}) must be positive"
             )
-        self.memory_size_episodes = memory_size_episodes
+        self.memory_episodes = memory_episodes
         self.episode_length = episode_length
-        self.capacity = memory_size_episodes * episode_length  # transitions
+        self.capacity = memory_episodes * episode_length  # transitions
         self._rng = np.random.default_rng(seed)
         self._groups: tuple[MemoryGroup, ...] = ()
         self._next_groups: tuple[MemoryGroup, ...] = ()
@@ -265,12 +267,12 @@ class ReplayRP(_BalancedReplay):
 
     def __init__(
         self,
-        memory_size_episodes: int,
+        memory_episodes: int,
         episode_length: int = 100,
         seed: int = 0,
         priority: Priority = "return",
     ):
-        super().__init__(memory_size_episodes, episode_length, seed)
+        super().__init__(memory_episodes, episode_length, seed)
         if priority not in ("return", "score"):
             raise ValueError(f"unknown priority {priority!r}; valid priorities: return, score")
         self.priority = priority
@@ -311,7 +313,7 @@ def register_strategy(cls: type[Strategy]) -> type[Strategy]:
     return cls
 
 
-def memory_episodes(memory_size: int, demo_episodes: int) -> int:
+def episodes_kept(memory_size: int, demo_episodes: int) -> int:
     """The episodes a memory of size M keeps when a demonstration has ``demo_episodes``.
 
     M counts episodes of the paper's demonstration of 1000, so a memory keeps the
@@ -323,20 +325,20 @@ def memory_episodes(memory_size: int, demo_episodes: int) -> int:
 
 def make_strategy(
     name: str,
-    memory_size_episodes: int | None = None,
+    memory_episodes: int | None = None,
     episode_length: int = 100,
     seed: int = 0,
     priority: Priority = "return",
 ) -> Strategy:
     """The strategy registered under ``name`` (a key of ``STRATEGIES``).
 
-    ``memory_size_episodes`` (M, in episodes of ``episode_length`` transitions) is required
+    ``memory_episodes`` (M, in episodes of ``episode_length`` transitions) is required
     by the replay strategies and ignored by Naive, Cumulative and Joint, which do not depend
     on it; ``priority`` applies to ReplayRP and ReplayRPR only.
     """
     if name not in STRATEGIES:
         raise ValueError(f"unknown strategy {name!r}; valid strategies: {', '.join(STRATEGIES)}")
-    return STRATEGIES[name].build(memory_size_episodes, episode_length, seed, priority)
+    return STRATEGIES[name].build(memory_episodes, episode_length, seed, priority)
 
 
 def _load_environment_modules() -> None:

@@ -19,7 +19,7 @@ import numpy as np
 import pandas as pd
 
 from cpd.config import PAPER_DEMO_EPISODES
-from cpd.distill.strategies import memory_episodes
+from cpd.distill.strategies import episodes_kept
 
 PAPER_DATA = Path(__file__).resolve().parent / "data" / "paper_results.csv"
 KEYS = ["table", "key", "memory_size", "experience", "object"]
@@ -30,7 +30,7 @@ def memory_note(memory_sizes: Sequence[int], demo_episodes: int) -> str:
     """What each M keeps here beside the paper: the same share of a demonstration."""
     parts = []
     for m in memory_sizes:
-        n = memory_episodes(m, demo_episodes)
+        n = episodes_kept(m, demo_episodes)
         parts.append(f"M = {m}: {n} episode{'' if n == 1 else 's'}, {n / demo_episodes:.0%}")
     kept = "; ".join(parts)
     if demo_episodes == PAPER_DEMO_EPISODES:
