@@ -156,10 +156,24 @@ def distill_config_for(strategy: str, loss: str, settings: Mapping[str, Any]) ->
     return DistillConfig.from_dict({"priority": UNUSED_PRIORITY, **settings, "loss": loss})
 
 
+@dataclass(frozen=True)
+class RunSpec:
+    """The settings of one run, as ``run_stream`` takes them."""
+
+    strategy: str
+    memory_size: int | None
+    loss: str
+    run: int
+    distill: DistillConfig
+    eval: EvalConfig
+    physics: PhysicsConfig
+
+
 @dataclass
 class _Run:
     """One run set up and ready to train: everything ``run_stream`` prepared."""
 
+    spec: RunSpec
     label: str
     stream: Stream
     memory_episodes: int | None  # episodes a memory of size M keeps; None without M
@@ -204,10 +218,9 @@ def run_stream(
     provenance; ``code`` is the caller's hash of the code run) are written, each atomically.
     """
     start = time.monotonic()
-    prepared = _prepare(
-        demo_paths, strategy, memory_size, loss, run, distill_cfg, eval_cfg, physics_cfg, out_dir
-    )
-    trained = _train_and_evaluate(prepared, loss, distill_cfg, eval_cfg, physics_cfg)
+    spec = RunSpec(strategy, memory_size, loss, run, distill_cfg, eval_cfg, physics_cfg)
+    prepared = _prepare(spec, demo_paths, out_dir)
+    trained = _train_and_evaluate(prepared)
     matrix = ScoreMatrix(prepared.stream.names, prepared.stream.objects, trained.scores)
     _write(prepared, trained, matrix)
     wall_s = time.monotonic() - start
@@ -232,17 +245,11 @@ def run_stream(
 
 
 def _prepare(
-    demo_paths: Sequence[str | os.PathLike[str]],
-    strategy: str,
-    memory_size: int | None,
-    loss: str,
-    run: int,
-    distill_cfg: DistillConfig,
-    eval_cfg: EvalConfig,
-    physics_cfg: PhysicsConfig,
-    out_dir: str | os.PathLike[str],
+    spec: RunSpec, demo_paths: Sequence[str | os.PathLike[str]], out_dir: str | os.PathLike[str]
 ) -> _Run:
     """Check the settings and the stream, then the blank student and the strategy."""
+    strategy, memory_size, loss, run = spec.strategy, spec.memory_size, spec.loss, spec.run
+    distill_cfg, eval_cfg, physics_cfg = spec.distill, spec.eval, spec.physics
     check_memory_size(strategy, memory_size)
     get_loss(loss)
     stream = load_stream(demo_paths, strategy, physics_cfg)
@@ -277,6 +284,7 @@ def _prepare(
             DETERMINISTIC_EXPERT_STD,
         )
     return _Run(
+        spec=spec,
         label=label,
         stream=stream,
         memory_episodes=memory_episodes,
@@ -288,15 +296,11 @@ def _prepare(
     )
 
 
-def _train_and_evaluate(
-    prepared: _Run,
-    loss: str,
-    distill_cfg: DistillConfig,
-    eval_cfg: EvalConfig,
-    physics_cfg: PhysicsConfig,
-) -> _Trained:
+def _train_and_evaluate(prepared: _Run) -> _Trained:
     """Per experience: distil, let the strategy observe and commit, save the student, score
     it on every object of the stream."""
+    loss, distill_cfg = prepared.spec.loss, prepared.spec.distill
+    eval_cfg, physics_cfg = prepared.spec.eval, prepared.spec.physics
     stream, student, strategy = prepared.stream, prepared.student, prepared.strategy
     actor = DeterministicActor(student)  # PPO.predict's actions, without its overhead
     shape = (len(stream.experiences), len(stream.objects))
