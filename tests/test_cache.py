@@ -246,9 +246,9 @@ def test_a_second_results_tree_restores_every_job_from_one_cache(cached, tmp_pat
     computed and stored anew), and its table has the same bytes."""
     reference, cache = cached
     directory = fresh(tmp_path)
-    (directory / "elsewhere.yaml").write_text(
-        yaml.safe_dump({"results_dir": "results-elsewhere", "logs_dir": "logs/elsewhere"})
-    )
+    elsewhere = yaml.safe_load((directory / SMOKE).read_text())  # the last --configfile wins
+    elsewhere.update(results_dir="results-elsewhere", logs_dir="logs/elsewhere")
+    (directory / "elsewhere.yaml").write_text(yaml.safe_dump(elsewhere))
     build(directory, "results-elsewhere/tables/cpd_M100.csv", cache, "elsewhere.yaml")
     logs = [log.read_text() for log in (directory / "logs").rglob("*.log")]
     computed = [text.splitlines()[0] for text in logs if "as cache entry" in text]
