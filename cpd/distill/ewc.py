@@ -96,7 +96,6 @@ def diagonal_fisher(policy: Any, obs: np.ndarray, loss: Callable[..., Any]) -> l
     module = Mean()
     parameters = actor_parameters(policy)
     names = {id(p): name for name, p in policy.named_parameters()}
-    log_std_name = names[id(policy.log_std)]
     mean_params = {names[id(p)]: p.detach() for p in parameters if p is not policy.log_std}
 
     def mean_of(params: dict[str, Any], state: Any) -> Any:
@@ -120,8 +119,7 @@ def diagonal_fisher(policy: Any, obs: np.ndarray, loss: Callable[..., Any]) -> l
                 totals[name] += (weights * squared).sum(dim=(0, 1))
     n = states.shape[0]
     return [
-        log_std_total / n if names[id(p)] == log_std_name else totals[names[id(p)]] / n
-        for p in parameters
+        log_std_total / n if p is policy.log_std else totals[names[id(p)]] / n for p in parameters
     ]
 
 
