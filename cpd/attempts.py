@@ -13,8 +13,8 @@ are in :mod:`cpd.cluster`, which no job imports.
   would otherwise land mid-update and waste the update.
 * :class:`ExpertLock`: after a crash of the main Snakemake and ``--unlock``, a
   still-running expert job would get a second Slurm job for the same expert,
-  both writing one checkpoint directory. The second one exits instead, naming
-  the first (pid, host, Slurm job id).
+  both writing one checkpoint directory. The second one waits for the first
+  (naming it: pid, host, Slurm job id), then resumes from its checkpoint.
 
 Only the standard library at import time (stable-baselines3 is imported by
 :meth:`SliceTimer.callback`).
@@ -22,6 +22,7 @@ Only the standard library at import time (stable-baselines3 is imported by
 
 from __future__ import annotations
 
+import errno
 import fcntl
 import logging
 import os
@@ -34,6 +35,8 @@ from collections.abc import Mapping
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import IO, Any
+
+log = logging.getLogger(__name__)
 
 SLICE_ENV = "CPD_SLICE_SECONDS"
 """Wall seconds one job may train an expert for (overrides the Slurm time limit)."""
@@ -188,7 +191,22 @@ def slice_callback(inner: Any = None, environ: Mapping[str, str] = os.environ) -
 
 
 class ExpertBusy(SystemExit):
-    """Another job holds this expert's checkpoint directory."""
+    """Another job holds this expert's checkpoint directory (``wait=False``)."""
+
+
+class LockUnsupported(SystemExit):
+    """The file system of the checkpoint directory has no ``flock``."""
+
+
+LOCK_ENV = "CPD_EXPERT_LOCK"
+"""``off``: train without the lock (a file system without ``flock``; one workflow per tree)."""
+
+WAIT_LOG_S = 600.0
+"""How often a job waiting for another's lock says so in its log."""
+
+# errno values by which a file system says it has no flock (Lustre mounted
+# noflock: ENOSYS; some NFS and FUSE mounts: EOPNOTSUPP, ENOLCK, EINVAL).
+_NO_FLOCK = {errno.ENOSYS, errno.EOPNOTSUPP, errno.ENOLCK, errno.EINVAL}
 
 
 def _holder() -> str:
@@ -203,36 +221,84 @@ class ExpertLock:
 
     A file beside the directory, not in it: a fresh start removes the whole
     directory, and a lock file removed while held would let a second job lock
-    a new one. The holder writes its pid, host and Slurm job id into the file;
-    a second job reads them and exits with :class:`ExpertBusy` (``flock`` is
-    released by the kernel when the holder dies, so a crashed job never blocks
-    its successor). ``flock`` works across the nodes of a cluster on NFS v4,
-    Lustre and GPFS (``flock`` mount option); on a file system without it the
-    lock only guards one node.
+    a new one. The holder writes its pid, host and Slurm job id into the file.
+    A second job (a leftover of a crashed run beside its rerun) waits for the
+    holder, logging who it is every :data:`WAIT_LOG_S`, then resumes from the
+    holder's last checkpoint: if the holder finished, that is the end of
+    training and the second job rewrites the same bytes, so neither a retry
+    is spent nor the winner's outputs lost. With ``wait=False`` it exits with
+    :class:`ExpertBusy` instead. The kernel releases ``flock`` when the
+    holder dies, so a crashed job never blocks its successor. ``flock`` works
+    across the nodes of a cluster on NFS v4, Lustre and GPFS (``flock`` mount
+    option); where the file system refuses it, :class:`LockUnsupported` says
+    what to do, and ``CPD_EXPERT_LOCK=off`` trains without the guard.
     """
 
-    def __init__(self, checkpoint_dir: Path) -> None:
+    def __init__(
+        self,
+        checkpoint_dir: Path,
+        wait: bool = True,
+        poll_s: float = 5.0,
+        environ: Mapping[str, str] = os.environ,
+    ) -> None:
         self.path = Path(f"{os.fspath(checkpoint_dir).rstrip('/')}.lock")
+        self._handle: IO[str] | None = None
+        if environ.get(LOCK_ENV, "").lower() == "off":
+            return
         self.path.parent.mkdir(parents=True, exist_ok=True)
         handle: IO[str] = open(self.path, "a+")  # noqa: SIM115 (held until release)
-        try:
-            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            handle.seek(0)
-            holder = handle.read().strip() or "a job that has not written its name yet"
-            handle.close()
-            message = (
-                f"{checkpoint_dir} is being trained by another job ({holder}); "
-                "this job exits without touching it. If that job is a leftover of "
-                "a crashed run, let it finish or cancel it (scancel), then rerun."
-            )
-            logging.getLogger(__name__).error("%s", message)  # in the job's log too
-            raise ExpertBusy(message) from None
+        waited_s = 0.0
+        while True:
+            try:
+                fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                break
+            except BlockingIOError:
+                handle.seek(0)
+                holder = handle.read().strip() or "a job that has not written its name yet"
+                if not wait:
+                    handle.close()
+                    raise self._busy(checkpoint_dir, holder) from None
+                if waited_s % WAIT_LOG_S < poll_s:
+                    log.warning(
+                        "%s is being trained by another job (%s); waiting for it (%.0f s so "
+                        "far), then resuming from its last checkpoint",
+                        checkpoint_dir,
+                        holder,
+                        waited_s,
+                    )
+                time.sleep(poll_s)
+                waited_s += poll_s
+            except OSError as error:
+                handle.close()
+                if error.errno not in _NO_FLOCK:
+                    raise
+                raise LockUnsupported(
+                    f"cannot lock {self.path}: its file system does not support flock "
+                    f"({os.strerror(error.errno)}). Mount it with flock support (Lustre: "
+                    f"-o flock; NFS: v4 with locking), or set {LOCK_ENV}=off to train without "
+                    "the lock, and then never run two workflows on the same results_dir."
+                ) from None
         handle.seek(0)
         handle.truncate()
         handle.write(_holder() + "\n")
         handle.flush()
-        self._handle: IO[str] | None = handle
+        self._handle = handle
+
+    @staticmethod
+    def _busy(checkpoint_dir: Path, holder: str) -> ExpertBusy:
+        message = (
+            f"{checkpoint_dir} is being trained by another job ({holder}); "
+            "this job exits without touching it. If that job is a leftover of "
+            "a crashed run, let it finish or cancel it (scancel), then rerun."
+        )
+        log.error("%s", message)  # in the job's log too
+        return ExpertBusy(message)
+
+    def __enter__(self) -> ExpertLock:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.release()
 
     def release(self) -> None:
         """Unlock (the file stays: removing it could race with a job locking it)."""

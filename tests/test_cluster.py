@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import errno
 import importlib.util
 import os
 import subprocess
@@ -17,9 +18,11 @@ import torch
 from conftest import REPO, SMOKE, SMOKE_RESULTS, copy_workflow, snakemake, tiny_config
 
 from cpd.attempts import (
+    LOCK_ENV,
     SLICE_ENV,
     ExpertBusy,
     ExpertLock,
+    LockUnsupported,
     SliceEnded,
     SliceTimer,
     slurm_minutes,
@@ -185,44 +188,65 @@ def test_slice_stops_when_the_next_update_would_not_fit() -> None:
 
 LOCK_HOLDER = textwrap.dedent(
     """
-    import sys, time
+    import logging, sys, time
     from pathlib import Path
     from cpd.attempts import ExpertLock
-    lock = ExpertLock(Path(sys.argv[1]))
+    logging.basicConfig(level=logging.INFO)
+    lock = ExpertLock(Path(sys.argv[1]), poll_s=0.1)
     print("locked", flush=True)
-    time.sleep(120)
+    time.sleep(float(sys.argv[2]))
     """
 )
 
 
-def test_a_second_job_for_the_same_expert_exits_naming_the_first(tmp_path: Path) -> None:
+def test_a_second_job_for_the_same_expert_waits_naming_the_first(tmp_path: Path) -> None:
     checkpoint = tmp_path / "seed0.ckpt"
     env = {**os.environ, "SLURM_JOB_ID": "4242"}
     holder = subprocess.Popen(
-        [sys.executable, "-c", LOCK_HOLDER, str(checkpoint)],
+        [sys.executable, "-c", LOCK_HOLDER, str(checkpoint), "120"],
         stdout=subprocess.PIPE,
         text=True,
         env=env,
     )
+    second = None
     try:
         assert holder.stdout is not None and holder.stdout.readline() == "locked\n"
-        second = subprocess.run(
-            [sys.executable, "-c", LOCK_HOLDER, str(checkpoint)],
-            capture_output=True,
+        second = subprocess.Popen(
+            [sys.executable, "-c", LOCK_HOLDER, str(checkpoint), "0"],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
             text=True,
-            timeout=60,
         )
-        assert second.returncode == 1 and "locked" not in second.stdout
-        assert f"pid {holder.pid} on " in second.stderr and "Slurm job 4242" in second.stderr
+        with pytest.raises(subprocess.TimeoutExpired):  # waiting, not exiting
+            second.wait(timeout=3)
         with pytest.raises(ExpertBusy):
-            ExpertLock(checkpoint)
+            ExpertLock(checkpoint, wait=False)
     finally:
         holder.kill()
         holder.wait()
-    # The kernel drops the lock of a dead job: its successor takes over.
-    ExpertLock(checkpoint).release()
+    # The kernel drops the lock of a dead job: the waiting one takes over and succeeds.
+    assert second is not None
+    out, err = second.communicate(timeout=60)
+    assert second.returncode == 0 and out == "locked\n"
+    assert f"pid {holder.pid} on " in err and "Slurm job 4242" in err and "waiting for it" in err
     assert not checkpoint.exists()  # the lock file is beside the directory, not in it
-    assert (tmp_path / "seed0.ckpt.lock").read_text().startswith(f"pid {os.getpid()} on ")
+    assert (tmp_path / "seed0.ckpt.lock").read_text().startswith(f"pid {second.pid} on ")
+
+
+@pytest.mark.parametrize("code", [errno.ENOSYS, errno.EOPNOTSUPP, errno.ENOLCK])
+def test_a_file_system_without_flock_gets_a_clear_error(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, code: int
+) -> None:
+    """As Lustre mounted noflock answers: the error says what to mount or set."""
+
+    def refuse(*_: object) -> None:
+        raise OSError(code, os.strerror(code))
+
+    monkeypatch.setattr("cpd.attempts.fcntl.flock", refuse)
+    with pytest.raises(LockUnsupported, match="does not support flock") as refused:
+        ExpertLock(tmp_path / "seed0.ckpt")
+    assert f"{LOCK_ENV}=off" in str(refused.value)
+    ExpertLock(tmp_path / "seed0.ckpt", environ={LOCK_ENV: "off"}).release()
 
 
 # One rollout = one 100-step episode, so resuming after a rollout is exact.

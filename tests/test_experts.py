@@ -6,7 +6,7 @@ import csv
 import hashlib
 import json
 import zipfile
-from dataclasses import replace
+from dataclasses import fields, replace
 from pathlib import Path
 
 import numpy as np
@@ -103,6 +103,11 @@ def train(
     )
 
 
+def outputs(files: ExpertFiles) -> list[Path]:
+    """Every output of an expert job but its attempt's own timing."""
+    return [getattr(files, field.name) for field in fields(files) if field.name != "timing"]
+
+
 def actor_weights(path: Path) -> list[torch.Tensor]:
     return [p.detach().clone() for p in load_expert(path).policy.parameters()]
 
@@ -135,8 +140,14 @@ def test_tiny_training_writes_every_output(tmp_path: Path) -> None:
     # after writing its outputs but before Snakemake recorded them resumes here.
     pointer = json.loads((tmp_path / "out.ckpt" / "latest.json").read_text())
     assert pointer["steps"] == 300
+    # So does a second job that waited for this one's lock (cpd.attempts.ExpertLock): it
+    # resumes at the end and rewrites every output with the same bytes; only the
+    # attempt's own timing.json differs.
+    first = {path: path.read_bytes() for path in outputs(files)}
     again = train(tmp_path)
     assert again.resumed_from_step == 300 and again.final_return == result.final_return
+    assert {path: path.read_bytes() for path in outputs(files)} == first
+    assert json.loads(files.timing.read_text())["resumed_from_step"] == 300
 
 
 @pytest.mark.slow

@@ -71,7 +71,11 @@ class ExpertFiles:
 
 @dataclass(frozen=True)
 class TrainResult:
-    """Summary of a finished expert training, also written to ``meta.json``."""
+    """Summary of a finished expert training, written to ``meta.json``.
+
+    Except ``resumed_from_step``, which is this attempt's (``timing.json``): a
+    resumed or repeated training writes the same ``meta.json`` bytes.
+    """
 
     object_name: str
     seed: int
@@ -300,82 +304,87 @@ def train_expert(
     ``meta.json``, which selection reads and hashes: equal training, equal bytes.
     """
     torch.set_num_threads(1)
-    lock = ExpertLock(checkpoint_dir)  # a second job for this expert exits, naming the first
-    callback = slice_callback(callback)  # stops after a checkpoint before the job's time limit
-    fingerprint = config_hash(
-        {
-            "config": provenance.config_hash,
-            "code": provenance.code_hash,
-            "object": object_name,
-            "seed": seed,
-            "inputs": sorted(provenance.inputs.values()),
-            "environment": environment(),
-        }
-    )
-    checkpoints = Checkpoints(checkpoint_dir, fingerprint)
-    top = TopModels(checkpoint_dir / "top", top_k)
-    env = _make_vec_env(object_name, physics, ppo)
-    evaluate = _Evaluator(object_name, physics, ppo.eval_episodes, seed)
-    try:
-        model, state = _start_or_resume(checkpoints, env, ppo, seed, top, residual)
-        resumed_from = state.num_timesteps
-        if residual is not None and not state.evaluations:
-            # The untrained residual is (nearly) the gait: the expert never ends below it.
-            state.evaluations.append(evaluate(model, 0))
-            top.offer(model, state.evaluations[-1], state.evaluations)
-        log.info(
-            "training %s seed %d from step %d to %d",
-            object_name,
-            seed,
-            resumed_from,
-            ppo.total_timesteps,
+    # A second job for this expert waits here, then resumes from the first's checkpoint;
+    # the lock is held until the outputs are written, so it never sees them half done.
+    with ExpertLock(checkpoint_dir):
+        callback = slice_callback(callback)  # stops after a checkpoint before the job's time limit
+        fingerprint = config_hash(
+            {
+                "config": provenance.config_hash,
+                "code": provenance.code_hash,
+                "object": object_name,
+                "seed": seed,
+                "inputs": sorted(provenance.inputs.values()),
+                "environment": environment(),
+            }
         )
-        tracker = _ExpertCallback(state, checkpoints, evaluate, ppo, top, progress_interval_s)
-        start = time.monotonic()
-        if state.num_timesteps < ppo.total_timesteps:
-            # A logger of our own: SB3's default makes an empty /tmp/SB3-* folder per job.
-            model.set_logger(Logger(folder=None, output_formats=[]))
-            model.learn(
-                total_timesteps=ppo.total_timesteps - state.num_timesteps,
-                callback=CallbackList([tracker] if callback is None else [tracker, callback]),
-                reset_num_timesteps=False,
+        checkpoints = Checkpoints(checkpoint_dir, fingerprint)
+        top = TopModels(checkpoint_dir / "top", top_k)
+        env = _make_vec_env(object_name, physics, ppo)
+        evaluate = _Evaluator(object_name, physics, ppo.eval_episodes, seed)
+        try:
+            model, state = _start_or_resume(checkpoints, env, ppo, seed, top, residual)
+            resumed_from = state.num_timesteps
+            if residual is not None and not state.evaluations:
+                # The untrained residual is (nearly) the gait: the expert never ends below it.
+                state.evaluations.append(evaluate(model, 0))
+                top.offer(model, state.evaluations[-1], state.evaluations)
+            log.info(
+                "training %s seed %d from step %d to %d",
+                object_name,
+                seed,
+                resumed_from,
+                ppo.total_timesteps,
             )
-        final = state.evaluations[-1] if state.evaluations else None
-        if final is None or final.steps != model.num_timesteps:
-            final = evaluate(model, model.num_timesteps)
-            state.evaluations.append(final)
-            top.offer(model, final, state.evaluations)
-        wall_s = time.monotonic() - start
-    finally:
-        env.close()
-        evaluate.env.close()
-        lock.release()
+            tracker = _ExpertCallback(state, checkpoints, evaluate, ppo, top, progress_interval_s)
+            start = time.monotonic()
+            if state.num_timesteps < ppo.total_timesteps:
+                # A logger of our own: SB3's default makes an empty /tmp/SB3-* folder per job.
+                model.set_logger(Logger(folder=None, output_formats=[]))
+                model.learn(
+                    total_timesteps=ppo.total_timesteps - state.num_timesteps,
+                    callback=CallbackList([tracker] if callback is None else [tracker, callback]),
+                    reset_num_timesteps=False,
+                )
+            final = state.evaluations[-1] if state.evaluations else None
+            if final is None or final.steps != model.num_timesteps:
+                final = evaluate(model, model.num_timesteps)
+                state.evaluations.append(final)
+                top.offer(model, final, state.evaluations)
+            wall_s = time.monotonic() - start
+        finally:
+            env.close()
+            evaluate.env.close()
 
-    best = state.best
-    assert best is not None  # at least the final evaluation exists
-    save_model(model, files.final_model)
-    with atomic_path(files.best_model) as tmp:
-        shutil.copyfile(top.path(best.steps), tmp)
-    top.write_archive(files.top_models, state.evaluations)
-    write_evaluations(files.evaluations, state.evaluations)
-    result = TrainResult(
-        object_name=object_name,
-        seed=seed,
-        total_timesteps=int(model.num_timesteps),
-        resumed_from_step=resumed_from,
-        best_step=best.steps,
-        best_return=best.mean_return,
-        best_score=best.mean_score,
-        final_return=final.mean_return,
-        final_score=final.mean_score,
-    )
-    write_json(files.meta, {"provenance": provenance.to_dict(), "result": asdict(result)})
-    steps_per_s = (model.num_timesteps - resumed_from) / max(wall_s, 1e-9)
-    write_json(files.timing, {"wall_s": wall_s, "steps_per_s": steps_per_s})
-    log.info(
-        "done: best return %.1f (score %.1f deg) at step %d",
-        best.mean_return,
-        best.mean_score,
-        best.steps,
-    )
-    return result
+        best = state.best
+        assert best is not None  # at least the final evaluation exists
+        save_model(model, files.final_model)
+        with atomic_path(files.best_model) as tmp:
+            shutil.copyfile(top.path(best.steps), tmp)
+        top.write_archive(files.top_models, state.evaluations)
+        write_evaluations(files.evaluations, state.evaluations)
+        result = TrainResult(
+            object_name=object_name,
+            seed=seed,
+            total_timesteps=int(model.num_timesteps),
+            resumed_from_step=resumed_from,
+            best_step=best.steps,
+            best_return=best.mean_return,
+            best_score=best.mean_score,
+            final_return=final.mean_return,
+            final_score=final.mean_score,
+        )
+        summary = {k: v for k, v in asdict(result).items() if k != "resumed_from_step"}
+        write_json(files.meta, {"provenance": provenance.to_dict(), "result": summary})
+        steps_per_s = (model.num_timesteps - resumed_from) / max(wall_s, 1e-9)
+        write_json(
+            files.timing,
+            {"wall_s": wall_s, "steps_per_s": steps_per_s, "resumed_from_step": resumed_from},
+        )
+        log.info(
+            "done: best return %.1f (score %.1f deg) at step %d",
+            best.mean_return,
+            best.mean_score,
+            best.steps,
+        )
+        return result
