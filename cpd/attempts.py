@@ -3,7 +3,7 @@
 Imported by :mod:`cpd.experts`, so this file is part of the code hash of every
 rule whose script reaches it: an edit here reruns the experts (and makes them
 ignore their checkpoints). The workflow-side checks, which change more often,
-are in :mod:`cpd.cluster`, which no job imports.
+are in the package :mod:`cpd.cluster`, which no job imports.
 
 * :class:`SliceTimer`: an expert that needs more than its partition's MaxTime
   trains in slices. Near the end of its Slurm time limit (or of
@@ -43,6 +43,9 @@ SLICE_ENV = "CPD_SLICE_SECONDS"
 
 SLICE_RESERVE_S = 300.0
 """Seconds kept free at a slice's end for the last writes and Slurm's own slack."""
+
+SLICE_UPDATES = 1.25
+"""A slice stops when less than this many of its longest updates (and the reserve) are left."""
 
 
 # --- Slurm time strings -----------------------------------------------------
@@ -151,7 +154,7 @@ class SliceTimer:
             self.longest_update_s = max(self.longest_update_s, now - self._update_start)
         self._update_start = now
         left = self.budget_s - (now - self.start)
-        return self._rollouts > 1 and left < 1.25 * self.longest_update_s + self.reserve_s
+        return self._rollouts > 1 and left < SLICE_UPDATES * self.longest_update_s + self.reserve_s
 
     def message(self, step: int) -> str:
         return (

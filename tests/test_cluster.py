@@ -27,16 +27,18 @@ from cpd.attempts import (
     SliceTimer,
     slurm_minutes,
 )
-from cpd.cluster import (
-    Partitions,
+from cpd.cluster.announce import describe_run, profiles_in
+from cpd.cluster.check import partition_verdict
+from cpd.cluster.limits import Partitions, UnknownPartition, parse_sinfo, parse_wall_limits
+from cpd.cluster.refusal import (
     Request,
-    describe_run,
+    min_slice_minutes,
     over_limit,
-    parse_sinfo,
-    profiles_in,
     refusal,
     requests_of,
+    update_minutes,
 )
+from cpd.config import read_yaml
 from cpd.experts.select import load_expert
 from cpd.experts.train import ExpertFiles, train_expert
 from cpd.store.provenance import make_provenance
@@ -66,6 +68,18 @@ def test_sinfo_partitions_and_default() -> None:
     assert partitions.default == "short"
     assert partitions.max_minutes == {"short": 720, "long": 4320, "any": None}
     assert partitions.limit(None) == 720 and partitions.limit("any") is None
+    with pytest.raises(UnknownPartition, match="'gpu' is not one of this cluster's \\(short, long"):
+        partitions.limit("gpu")
+
+
+def test_qos_and_association_max_wall_tighten_the_partitions() -> None:
+    associations = "|2-00:00:00|normal\nlong|1-00:00:00|normal\nshort||normal,big\n"
+    qos = "normal|12:00:00\nbig|\n"
+    walls, several = parse_wall_limits(associations, qos)
+    assert walls == {"": 720, "long": 720} and several == ["normal,big"]
+    partitions = Partitions({"short": 60, "long": 4320, "any": None}, "short", walls, "note")
+    assert partitions.limit("long") == 720 and partitions.limit("any") == 720
+    assert partitions.limit(None) == 60
 
 
 @dataclass(frozen=True)
@@ -77,6 +91,8 @@ class FakeRule:
 class FakeJob:
     rule: FakeRule
     resources: dict[str, Any]
+    is_norun: bool = False
+    is_local: bool = False
 
 
 @dataclass(eq=False)
@@ -106,6 +122,57 @@ def test_requests_count_jobs_and_sum_groups() -> None:
     assert len(requests) == 2
 
 
+def test_jobs_that_are_never_submitted_ask_for_nothing() -> None:
+    """``all`` (nothing to run) and local rules run in the main Snakemake, not on Slurm."""
+    everything = FakeJob(FakeRule("all"), {"runtime": 60}, is_norun=True)
+    local = FakeJob(FakeRule("manifest"), {"runtime": 30}, is_local=True)
+    assert requests_of([everything, local, job("table_cpd", 5)]) == [
+        Request("table_cpd", ("table_cpd",), None, 5, 1)
+    ]
+
+
+PAPER = "workflow/configs/paper.yaml"
+PAPER_UPDATE_MIN = 40.5  # cpd/data/job_minutes.csv: 1620 min for 40 updates
+
+
+def test_an_update_is_the_measured_expert_job_over_its_updates() -> None:
+    paper = {"ppo": {**read_yaml(REPO / "config.yaml")["ppo"], **read_yaml(REPO / PAPER)["ppo"]}}
+    assert update_minutes(paper, "paper") == pytest.approx(PAPER_UPDATE_MIN)
+    assert update_minutes(paper, "workstation") is None  # no measured expert job
+
+
+def test_the_refusal_proposes_no_slice_shorter_than_an_update() -> None:
+    """MaxTime 30 min: a paper update takes 40.5, a distillation run has no checkpoints."""
+    partitions = Partitions({"short": 30, "long": None}, "short")
+    requests = [
+        Request("train_expert", ("train_expert",), None, 1440, 25),
+        Request("distill_replay", ("distill_replay",), None, 240, 150),
+    ]
+    message = refusal(
+        over_limit(requests, partitions), 4, "p.yaml", "short", partitions, PAPER_UPDATE_MIN
+    )
+    assert "Fix:" not in message and "runtime: 30" not in message and "retries:" not in message
+    shortest = min_slice_minutes(PAPER_UPDATE_MIN)
+    assert shortest == pytest.approx(55.625)
+    assert f"it needs a partition with MaxTime >= {shortest:.4g} min" in message
+    assert "it has no checkpoints, so a shorter runtime would only kill it" in message
+    assert "it needs a partition with MaxTime >= 240 min" in message
+    assert "(long allows all of these): --default-resources slurm_partition=long" in message
+
+
+def test_a_job_in_an_unknown_partition_is_refused_naming_the_known_ones() -> None:
+    partitions = Partitions({"short": 720}, "short")
+    fits, message = partition_verdict(
+        [Request("train_expert", ("train_expert",), "gpu", 60, 1)], partitions, 4, None
+    )
+    assert not fits and message.startswith("cpd: refusing to submit: partition 'gpu'")
+    assert "(short; sinfo" in message
+    fits, message = partition_verdict(
+        [Request("train_expert", ("train_expert",), None, 60, 1)], partitions, 4, None
+    )
+    assert fits and "short* 720 min" in message and "MaxWall not read" in message
+
+
 def test_refusal_names_the_rules_and_the_setting() -> None:
     partitions = Partitions({"short": 720, "long": None}, "short")
     requests = [
@@ -115,7 +182,7 @@ def test_refusal_names_the_rules_and_the_setting() -> None:
     ]
     over = over_limit(requests, partitions)
     assert [request.name for request, _ in over] == ["train_expert"]
-    message = refusal(over, retries=4, default_partition="short")
+    message = refusal(over, retries=4, default_partition="short", update_min=PAPER_UPDATE_MIN)
     assert (
         "train_expert: 100 job(s) of 1440 min (24 h); partition short (the default) allows 720 min"
         in message
@@ -154,6 +221,11 @@ def test_the_run_says_which_config_it_merged() -> None:
     assert "scale: default" in swapped[0]
     assert "replaces the profile's configfile" in swapped[1]
     assert swapped[1].endswith("--configfile workflow/configs/paper.yaml site.yaml")
+    # The smoke config is a scale of its own: merging paper.yaml under it would make
+    # its experts the paper's PPO in results-smoke/, so that is not suggested.
+    smoke = describe_run(["config.yaml", SMOKE], config, profile, own_scales=[SMOKE])
+    assert "scale: smoke" in smoke[0] and "--configfile workflow/configs/paper.yaml" not in smoke[1]
+    assert f"This run is the smoke scale on its own ({SMOKE} sets results_dir)" in smoke[1]
 
 
 def test_profiles_from_the_command_line(tmp_path: Path) -> None:
@@ -163,6 +235,18 @@ def test_profiles_from_the_command_line(tmp_path: Path) -> None:
     assert profiles_in(argv, environ={}) == [tmp_path / "p" / "config.yaml"]
     assert profiles_in(["snakemake"], environ={"SNAKEMAKE_PROFILE": str(tmp_path / "p")}) == [
         tmp_path / "p" / "config.yaml"
+    ]
+
+
+def test_a_profile_named_not_given_by_path_is_found(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """As Snakemake looks a name up: in the working directory (and the user's config dirs)."""
+    (tmp_path / "site").mkdir()
+    (tmp_path / "site" / "config.yaml").write_text("configfile: a.yaml\n")
+    monkeypatch.chdir(tmp_path)
+    assert profiles_in(["snakemake", "--profile", "site"], environ={}) == [
+        Path("site", "config.yaml")
     ]
 
 
@@ -307,11 +391,13 @@ def test_an_expert_in_slices_ends_as_one_uninterrupted_run(
         assert torch.equal(a, b)
 
 
-def fake_slurm(directory: Path, max_time: str) -> dict[str, str]:
-    """sinfo with one partition of ``max_time``; squeue answers nothing; sbatch must not run."""
+def fake_slurm(directory: Path, max_time: str, max_wall: str = "") -> dict[str, str]:
+    """sinfo with one partition of ``max_time``, sacctmgr with one association of
+    ``max_wall``; squeue answers nothing; sbatch must not run."""
     directory.mkdir()
     scripts = {
         "sinfo": f'echo "short* {max_time}"',
+        "sacctmgr": f'case "$*" in *assoc*) echo "|{max_wall}|normal";; *) echo "normal|";; esac',
         "squeue": "exit 0",
         "sbatch": 'echo "sbatch must not run: $*" >&2; exit 1',
     }
@@ -323,13 +409,14 @@ def fake_slurm(directory: Path, max_time: str) -> dict[str, str]:
 
 @pytest.mark.slow
 def test_the_profile_refuses_before_submitting_jobs_over_max_time(tmp_path: Path) -> None:
-    """The Snakefile's onstart with the slurm executor, against a fake sinfo: no sbatch."""
+    """The onstart check with the slurm executor: the partition allows 24 h, the
+    association 12 h (a fake sinfo and sacctmgr); the tighter refuses, no sbatch."""
     workflow = copy_workflow(tmp_path)
     result = snakemake(
         workflow,
         *("--profile", "workflow/profiles/slurm", f"{SMOKE_RESULTS}/tables/cpd_M100.csv"),
         *("--configfile", "workflow/configs/paper.yaml", SMOKE),
-        env=fake_slurm(tmp_path / "fakebin", "12:00:00"),
+        env=fake_slurm(tmp_path / "fakebin", "1-00:00:00", max_wall="12:00:00"),
         timeout=300,
     )
     output = result.stdout

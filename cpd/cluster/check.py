@@ -1,0 +1,85 @@
+"""The Snakefile's ``onstart`` check: every job fits what its partition allows, or nothing runs."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+from typing import Any
+
+from cpd.cluster.announce import profile_setting, scale_of
+from cpd.cluster.limits import Partitions, UnknownPartition, read_partitions
+from cpd.cluster.refusal import (
+    CHECK_ENV,
+    PROFILE,
+    Request,
+    over_limit,
+    refusal,
+    requests_of,
+    update_minutes,
+)
+
+
+def partition_verdict(
+    requests: list[Request],
+    partitions: Partitions,
+    retries: int,
+    update_min: float | None,
+    profile: str = PROFILE,
+) -> tuple[bool, str]:
+    """(fits, message): the refusal, an unknown partition's error, or the line that all fit."""
+    try:
+        over = over_limit(requests, partitions)
+    except UnknownPartition as error:
+        return False, f"cpd: refusing to submit: {error}"
+    if over:
+        return False, refusal(
+            over, retries, profile, partitions.default, partitions, update_min=update_min
+        )
+    longest = max((r.runtime_min or 0 for r in requests), default=0)
+    return True, (
+        f"cpd: every job fits its partition's limits ({partitions.describe()}; longest "
+        f"request {longest:g} min)"
+    )
+
+
+def check_partition_limits(workflow: Any, run: Any = subprocess.run) -> None:
+    """Refuse, before any submission, jobs that ask for more time than their partition allows.
+
+    Called from the Snakefile's ``onstart`` (after the DAG is built, before
+    the first job is submitted), in the main Snakemake only and only with the
+    ``slurm`` executor (``CPD_CHECK_PARTITIONS=always``: any executor). Silent
+    when ``sinfo`` does not answer: not a Slurm host, nothing to compare with.
+    """
+    from snakemake.logging import logger
+    from snakemake_interface_common.exceptions import WorkflowError
+
+    mode = os.environ.get(CHECK_ENV, "")
+    plugin = getattr(workflow, "executor_plugin", None)
+    executor = getattr(plugin, "cli_prefix", None)
+    if mode == "never" or not workflow.is_main_process:
+        return
+    if executor != "slurm" and mode != "always":
+        return
+    partitions = read_partitions(run)
+    if partitions is None:
+        return
+    dag = workflow.dag
+    requests = requests_of(dag.needrun_jobs(), dag.get_job_group)
+    missing = sorted({rule for r in requests if r.runtime_min is None for rule in r.rules})
+    if missing:
+        logger.warning(
+            f"cpd: no runtime for {', '.join(missing)}: submitted without --time, Slurm gives "
+            f"them the partition's DefaultTime; set it in {PROFILE} (set-resources)"
+        )
+    scale = scale_of(["config.yaml", *workflow.overwrite_configfiles])
+    fits, message = partition_verdict(
+        requests,
+        partitions,
+        workflow.execution_settings.retries,
+        update_minutes(workflow.config, scale),
+        profile_setting("set-resources") or PROFILE,
+    )
+    if not fits:
+        logger.error(message)
+        raise WorkflowError("jobs exceed their partition's limits (see above); nothing submitted")
+    logger.info(message)
