@@ -10,6 +10,7 @@ from snakemake.utils import min_version
 from cpd.cluster import announce_run, check_partition_limits
 from cpd.config import ConfigError, check_config_files, is_dry_run, validate_config
 from cpd.distill.plugins import use_strategy_modules
+from cpd.recovery import advise_after_kill
 from cpd.store.lineage import made_from_as_recorded
 
 min_version("9.0")
@@ -35,6 +36,8 @@ use_strategy_modules(config["strategy_modules"])
 # First: the config files merged, the scale and results_dir (and a warning when
 # they are not the profile's: a --configfile replaces the profile's configfile).
 announce_run(workflow, config)
+# After a killed run: the commands that recover, before Snakemake's own refusal.
+advise_after_kill(workflow)
 
 
 # Before the first submission (slurm executor): refuse jobs whose runtime exceeds
