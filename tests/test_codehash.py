@@ -80,7 +80,7 @@ def test_rule_code_covers_the_rule_text_but_not_other_rules(tree) -> None:
 
 def test_every_rule_hashes_its_own_code_and_reaches_config_py() -> None:
     """Each rule's ``code=`` param names the rule itself, and every script's closure
-    includes cpd/config.py where the script uses the typed config."""
+    includes the config package where the script uses the typed config."""
     for smk in (WORKFLOW / "rules").glob("*.smk"):
         for name, body in re.findall(r"^rule (\w+):\n((?:[ \t]+.*\n|\n)*)", smk.read_text(), re.M):
             if "script:" in body:
@@ -89,7 +89,12 @@ def test_every_rule_hashes_its_own_code_and_reaches_config_py() -> None:
     relative = {
         p.relative_to(PACKAGE_ROOT).as_posix() for p in files if p.is_relative_to(PACKAGE_ROOT)
     }
-    assert {"config.py", "experts/train.py", "experts/residual.py", "sim/env.py"} <= relative
+    assert {
+        "config/sections.py",
+        "experts/train.py",
+        "experts/residual.py",
+        "sim/env.py",
+    } <= relative
     assert not {"store/lineage.py", "data/job_minutes.csv", "results/data/paper_results.csv"} & (
         relative
     )
