@@ -50,6 +50,7 @@ report: "workflow/report/workflow.rst"
 
 
 include: "workflow/rules/common.smk"
+include: "workflow/rules/common_cpd.smk"
 include: "workflow/rules/experts.smk"
 include: "workflow/rules/demos.smk"
 include: "workflow/rules/distill.smk"
