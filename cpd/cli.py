@@ -112,18 +112,30 @@ def _check_config(args: argparse.Namespace) -> int:
 
 
 def _plan(args: argparse.Namespace) -> int:
+    from cpd.cluster.announce import profile_value
+    from cpd.cluster.check import dry_run_verdict
     from cpd.config import check_config, scale_name
-    from cpd.plan import plan
+    from cpd.plan import PlannedJob, plan
 
     arguments = list(args.snakemake_args)
-    configfiles = [
-        value
-        for k, arg in enumerate(arguments)
-        if arg in ("--configfile", "--configfiles")
-        for value in arguments[k + 1 :][:1]
-    ]
+    configfiles = []  # every value after --configfile up to the next option, as Snakemake reads
+    for k, arg in enumerate(arguments):
+        if arg in ("--configfile", "--configfiles"):
+            for value in arguments[k + 1 :]:
+                if value.startswith("-"):
+                    break
+                configfiles.append(value)
+    if not configfiles:  # as Snakemake does: the profile's, unless the command names some
+        named = profile_value("configfile", ["snakemake", *arguments]) or []
+        configfiles = [named] if isinstance(named, str) else list(named)
     config = check_config(["config.yaml", *configfiles])
-    print(plan(arguments, Path.cwd(), scale_name(config["results_dir"])))
+    scale = scale_name(config["results_dir"])
+    retries = int(profile_value("retries", ["snakemake", *arguments]) or 0)
+
+    def limits(jobs: Sequence[PlannedJob]) -> str | None:
+        return dry_run_verdict(jobs, config, scale, retries)
+
+    print(plan(arguments, Path.cwd(), scale, limits))
     return 0
 
 

@@ -17,21 +17,30 @@ import re
 import subprocess
 import sys
 from collections import defaultdict
-from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 SHIPPED = Path(__file__).resolve().parent / "data" / "job_minutes.csv"
-_JOB = re.compile(r"^(?:local)?rule (\w+):")
+_JOB = re.compile(r"^(local)?rule (\w+):")
 _BENCHMARK = re.compile(r"^\s+benchmark: (\S+)")
+_RESOURCES = re.compile(r"^\s+resources: (.*)$")
 STALE = "made from inputs that are gone; a real run would move it"
 """How the Snakefile's dry run names an output a real run would set aside."""
 
 
 @dataclass(frozen=True)
 class PlannedJob:
+    """One job of a dry run: its rule, benchmark file, whether it runs in the main
+    Snakemake (a local rule), and its resources as Snakemake printed them."""
+
     rule: str
     benchmark: str | None
+    local: bool = False
+    resources: tuple[tuple[str, str], ...] = ()
+
+    def resource(self, name: str) -> str | None:
+        return dict(self.resources).get(name)
 
 
 @dataclass(frozen=True)
@@ -50,9 +59,12 @@ def planned_jobs(dry_run_output: str) -> list[PlannedJob]:
     jobs: list[PlannedJob] = []
     for line in dry_run_output.splitlines():
         if match := _JOB.match(line):
-            jobs.append(PlannedJob(match.group(1), None))
+            jobs.append(PlannedJob(match.group(2), None, local=bool(match.group(1))))
         elif (match := _BENCHMARK.match(line)) and jobs and jobs[-1].benchmark is None:
-            jobs[-1] = PlannedJob(jobs[-1].rule, match.group(1))
+            jobs[-1] = replace(jobs[-1], benchmark=match.group(1))
+        elif (match := _RESOURCES.match(line)) and jobs and not jobs[-1].resources:
+            pairs = (item.split("=", 1) for item in match.group(1).split(", ") if "=" in item)
+            jobs[-1] = replace(jobs[-1], resources=tuple((k, v) for k, v in pairs))
     return jobs
 
 
@@ -157,15 +169,28 @@ def render(costs: Sequence[RuleCost], cores: int, command: str) -> str:
     return "\n".join(lines)
 
 
-def plan(arguments: Sequence[str], root: Path, scale: str) -> str:
-    """Dry-run ``snakemake ARGUMENTS`` in ``root`` and estimate what it will cost."""
+def plan(
+    arguments: Sequence[str],
+    root: Path,
+    scale: str,
+    verdict: Callable[[Sequence[PlannedJob]], str | None] | None = None,
+) -> str:
+    """Dry-run ``snakemake ARGUMENTS`` in ``root`` and estimate what it will cost.
+
+    ``verdict`` adds a line about the planned jobs (the cluster's time limits,
+    :func:`cpd.cluster.check.dry_run_verdict`).
+    """
     command = [sys.executable, "-m", "snakemake", "-n", *arguments]
     result = subprocess.run(command, cwd=root, capture_output=True, text=True, check=False)
     output = result.stdout + result.stderr
     if result.returncode != 0:
         raise ValueError(f"snakemake -n failed:\n{output[-3000:]}")
-    costs = estimate(planned_jobs(output), root, shipped_minutes(scale))
+    jobs = planned_jobs(output)
+    costs = estimate(jobs, root, shipped_minutes(scale))
     text = render(costs, _cores(arguments), "snakemake " + " ".join(arguments))
+    said = verdict(jobs) if verdict is not None else None
+    if said:
+        text += f"\n{said}"
     stale = [line.split(": made from", 1)[0] for line in output.splitlines() if STALE in line]
     if stale:
         text += (

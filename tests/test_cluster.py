@@ -28,7 +28,7 @@ from cpd.attempts import (
     slurm_minutes,
 )
 from cpd.cluster.announce import describe_run, profiles_in
-from cpd.cluster.check import partition_verdict
+from cpd.cluster.check import dry_run_verdict, partition_verdict
 from cpd.cluster.limits import Partitions, UnknownPartition, parse_sinfo, parse_wall_limits
 from cpd.cluster.refusal import (
     Request,
@@ -41,6 +41,7 @@ from cpd.cluster.refusal import (
 from cpd.config import read_yaml
 from cpd.experts.select import load_expert
 from cpd.experts.train import ExpertFiles, train_expert
+from cpd.plan import planned_jobs
 from cpd.store.provenance import make_provenance
 
 
@@ -405,6 +406,64 @@ def fake_slurm(directory: Path, max_time: str, max_wall: str = "") -> dict[str, 
         (directory / name).write_text(f"#!/bin/sh\n{body}\n")
         (directory / name).chmod(0o755)
     return {"PATH": f"{directory}{os.pathsep}{os.environ['PATH']}"}
+
+
+CPD = str(Path(sys.executable).with_name("cpd"))  # the console script beside python
+PROFILE_DIR = "workflow/profiles/slurm"
+DRY_RUN = """
+rule train_expert:
+    output: results-paper/experts/cube/seed0/best_model.zip
+    jobid: 4
+    benchmark: logs/paper/benchmarks/train_expert/cube/seed0.tsv
+    resources: tmpdir=/tmp, mem_mb=3000, mem=3 GB, runtime=1440, cpus_per_task=1
+rule train_expert:
+    output: results-paper/experts/cube/seed1/best_model.zip
+    resources: tmpdir=/tmp, mem_mb=3000, mem=3 GB, runtime=1440, cpus_per_task=1
+rule table_cpd:
+    resources: tmpdir=/tmp, runtime=30, slurm_partition=short
+localrule all:
+    resources: tmpdir=/tmp, runtime=60
+"""
+
+
+def test_a_dry_run_gets_the_same_verdict(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """cpd plan's verdict from the jobs a dry run prints; local rules do not count."""
+    jobs = planned_jobs(DRY_RUN)
+    assert [(j.rule, j.local, j.resource("runtime")) for j in jobs] == [
+        ("train_expert", False, "1440"),
+        ("train_expert", False, "1440"),
+        ("table_cpd", False, "30"),
+        ("all", True, "60"),
+    ]
+    paper = {"ppo": {**read_yaml(REPO / "config.yaml")["ppo"], **read_yaml(REPO / PAPER)["ppo"]}}
+    monkeypatch.setenv("PATH", fake_slurm(tmp_path / "bin", "12:00:00")["PATH"])
+    verdict = dry_run_verdict(jobs, paper, "paper", retries=4)
+    assert verdict is not None and verdict.startswith("cpd: refusing to submit: 1 rule(s)")
+    assert "train_expert: 2 job(s) of 1440 min (24 h)" in verdict and "all:" not in verdict
+    assert "retries: 10 (now 4)" in verdict
+    assert (
+        dry_run_verdict(planned_jobs("rule a:\n    resources: tmpdir=/tmp\n"), paper, "paper", 4)
+        is None
+    )
+
+
+@pytest.mark.slow
+def test_cpd_plan_names_the_cluster_verdict(tmp_path: Path) -> None:
+    """A dry run with the Slurm profile through cpd plan, against a fake sinfo."""
+    workflow = copy_workflow(tmp_path)
+    target = f"{SMOKE_RESULTS}/tables/cpd_M100.csv"
+    plan = subprocess.run(
+        [CPD, "plan", target, "--profile", PROFILE_DIR, "--configfile", SMOKE],
+        cwd=workflow,
+        env={**os.environ, **fake_slurm(tmp_path / "fakebin", "12:00:00")},
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+    )
+    assert plan.returncode == 0, plan.stdout + plan.stderr
+    assert "cpd: refusing to submit" in plan.stdout
+    assert "train_expert: 4 job(s) of 1440 min (24 h); partition short (the default)" in plan.stdout
 
 
 @pytest.mark.slow

@@ -34,7 +34,7 @@ def test_dry_run_jobs_carry_their_benchmark_files() -> None:
     assert planned_jobs(DRY_RUN) == [
         PlannedJob("train_expert", "logs/benchmarks/train_expert/cube/seed0.tsv"),
         PlannedJob("train_expert", "logs/benchmarks/train_expert/rect/seed0.tsv"),
-        PlannedJob("all", None),
+        PlannedJob("all", None, local=True),
     ]
 
 

@@ -53,6 +53,14 @@ def _read_yaml(path: str | Path) -> dict[str, Any]:
     return data if isinstance(data, dict) else {}
 
 
+def profile_value(key: str, argv: Sequence[str] | None = None) -> Any:
+    """The value of ``key`` in the last profile of this command line that sets it, or None."""
+    found = None
+    for path in profiles_in(sys.argv if argv is None else argv):
+        found = _read_yaml(path).get(key, found)
+    return found
+
+
 def profile_setting(key: str, argv: Sequence[str] | None = None) -> str | None:
     """The profile file whose ``key`` this run uses (the last profile that sets it)."""
     found = None

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import subprocess
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 from cpd.cluster.announce import profile_setting, scale_of
@@ -17,6 +18,7 @@ from cpd.cluster.refusal import (
     requests_of,
     update_minutes,
 )
+from cpd.plan import PlannedJob
 
 
 def partition_verdict(
@@ -40,6 +42,39 @@ def partition_verdict(
         f"cpd: every job fits its partition's limits ({partitions.describe()}; longest "
         f"request {longest:g} min)"
     )
+
+
+def dry_run_verdict(
+    jobs: Sequence[PlannedJob],
+    config: Mapping[str, Any],
+    scale: str,
+    retries: int,
+    run: Any = subprocess.run,
+) -> str | None:
+    """The same verdict for a dry run's jobs (``cpd plan``): Snakemake calls ``onstart``
+    only when it runs jobs, so ``-n`` alone never reaches :func:`check_partition_limits`.
+
+    Only jobs with a ``runtime`` count (a cluster profile sets one for every rule);
+    local rules run in the main Snakemake. A dry run prints no group jobs, so a
+    group's members are counted one by one. None when no job has a runtime.
+    """
+    counts: dict[tuple[str, str | None, float], int] = {}
+    for job in jobs:
+        runtime = job.resource("runtime")
+        if job.local or runtime is None:
+            continue
+        key = (job.rule, job.resource("slurm_partition"), float(runtime))
+        counts[key] = counts.get(key, 0) + 1
+    if not counts:
+        return None
+    partitions = read_partitions(run)
+    if partitions is None:
+        return "cluster limits: not checked (no sinfo answers here)"
+    requests = [
+        Request(rule, (rule,), partition, runtime, count)
+        for (rule, partition, runtime), count in counts.items()
+    ]
+    return partition_verdict(requests, partitions, retries, update_minutes(config, scale))[1]
 
 
 def check_partition_limits(workflow: Any, run: Any = subprocess.run) -> None:
