@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from cpd.demos.format import Demonstrations
+from cpd.distill.herding import episode_features, herding_order
 from cpd.distill.settings import (
     BASELINE_STRATEGIES,
     MEMORYLESS_STRATEGIES,
@@ -21,6 +22,7 @@ from cpd.distill.strategies import (
     Naive,
     ReplayBR,
     ReplayEX,
+    ReplayHerding,
     ReplayRP,
     ReplayRPR,
     Strategy,
@@ -30,7 +32,7 @@ from cpd.distill.strategies import (
 )
 
 T = 4  # transitions per episode
-REPLAY = ["ReplayBR", "ReplayEX", "ReplayRP", "ReplayRPR"]
+REPLAY = ["ReplayBR", "ReplayEX", "ReplayRP", "ReplayRPR", "ReplayHerding"]
 
 
 def make_experience(
@@ -299,7 +301,7 @@ def test_memory_keeps_the_papers_share_of_a_demonstration(
 
 
 def test_the_workflows_strategy_lists_derive_from_the_traits():
-    assert REPLAY_STRATEGIES == ("ReplayBR", "ReplayEX", "ReplayRP", "ReplayRPR")
+    assert REPLAY_STRATEGIES == ("ReplayBR", "ReplayEX", "ReplayRP", "ReplayRPR", "ReplayHerding")
     assert BASELINE_STRATEGIES == ("Naive", "Cumulative")
     assert MEMORYLESS_STRATEGIES == ("Naive", "Cumulative", "Joint", "LwF", "OnlineEWC")
     assert STREAM_WITHOUT_M == ("Naive", "Cumulative", "LwF", "OnlineEWC")
@@ -312,10 +314,45 @@ def test_the_workflows_strategy_lists_derive_from_the_traits():
         **dict.fromkeys(("LwF", "OnlineEWC"), "parameters"),
     }
     ours = [n for n, c in STRATEGIES.items() if not c.in_paper and n in stores]
-    assert ours == ["LwF", "OnlineEWC"]
+    assert ours == ["ReplayHerding", "LwF", "OnlineEWC"]
     for name, cls in STRATEGIES.items():
         if cls.keeps_memory:  # a replay strategy needs M; the others ignore it
             with pytest.raises(ValueError, match="memory_episodes"):
                 make_strategy(name)
         else:
             assert make_strategy(name, 10).memory == ()
+
+
+def test_herding_keeps_the_clusters_in_proportion() -> None:
+    """18 episodes near A and 2 near B: herding's first 10 are 9 A and 1 B, whose mean is
+    the whole set's; a uniform draw of 10 gets 0 or 2 B in about half of the draws."""
+    rng = np.random.default_rng(0)
+    features = np.array([[1.0, 0.0]] * 18 + [[0.0, 1.0]] * 2) + rng.normal(0, 1e-3, (20, 2))
+    order = herding_order(features)
+    assert sorted(order.tolist()) == list(range(20))
+    first = order[:10]
+    assert (first >= 18).sum() == 1
+    np.testing.assert_allclose(features[first].mean(0), features.mean(0), atol=1e-3)
+    draws = [(rng.permutation(20)[:10] >= 18).sum() for _ in range(1000)]
+    assert 0.4 < np.mean([d != 1 for d in draws]) < 0.6
+
+
+def test_replay_herding_keeps_whole_episodes_nearest_the_experiences_mean() -> None:
+    """Through the strategy: the kept episodes' mean feature is nearer the experience's
+    mean feature than a uniformly random set of as many episodes is, on average."""
+    experience = make_experience("object0", 40, seed=3)
+    strategy = make_strategy("ReplayHerding", 5, episode_length=T, seed=0)
+    assert isinstance(strategy, ReplayHerding)
+    strategy.training_data(experience)
+    strategy.update(experience)
+    (group,) = strategy.memory
+    episodes = np.unique(experience.episode[group.rows])
+    assert episodes.size == 5 and group.rows.size == 5 * T  # whole episodes
+    features = episode_features(experience)
+    target = features.mean(0)
+    kept = np.linalg.norm(features[episodes].mean(0) - target)
+    rng = np.random.default_rng(1)
+    uniform = [
+        np.linalg.norm(features[rng.permutation(40)[:5]].mean(0) - target) for _ in range(200)
+    ]
+    assert kept < 0.5 * np.mean(uniform)

@@ -24,6 +24,7 @@ previous group:
 - ReplayRPR: Efraimidis-Spirakis weighted sampling without replacement, see
   ``weighted_reservoir_order``.
 - ReplayEX: ranks as ReplayBR but trains on the buffer only (Ex-Model replay).
+- ReplayHerding (beyond the paper): episodes chosen by herding, iCaRL's exemplar rule.
 """
 
 from __future__ import annotations
@@ -37,6 +38,7 @@ from cpd.config import PAPER_DEMO_EPISODES
 from cpd.demos.record import Demonstrations
 from cpd.distill.base import MemoryGroup, Priority, Strategy, TrainingData, Transitions
 from cpd.distill.ewc import OnlineEWC
+from cpd.distill.herding import herding_rows
 from cpd.distill.lwf import LwF
 
 __all__ = ["MemoryGroup", "Priority", "Strategy", "TrainingData", "Transitions"]
@@ -292,9 +294,31 @@ class ReplayRPR(ReplayRP):
         return weighted_reservoir_order(weights, self._rng)
 
 
+class ReplayHerding(_BalancedReplay):
+    """Experience-balanced replay whose groups are chosen by herding (iCaRL): the episodes
+    whose mean feature best approximates the experience's (:mod:`cpd.distill.herding`)."""
+
+    name = "ReplayHerding"
+    in_paper = False
+
+    def _rank(self, experience: Demonstrations) -> np.ndarray:
+        return herding_rows(experience)
+
+
 STRATEGIES: dict[str, type[Strategy]] = {
     cls.name: cls
-    for cls in (Naive, Cumulative, Joint, ReplayBR, ReplayEX, ReplayRP, ReplayRPR, LwF, OnlineEWC)
+    for cls in (
+        Naive,
+        Cumulative,
+        Joint,
+        ReplayBR,
+        ReplayEX,
+        ReplayRP,
+        ReplayRPR,
+        ReplayHerding,
+        LwF,
+        OnlineEWC,
+    )
 }
 """Every strategy by name: the package's, then those :func:`register_strategy` added."""
 

@@ -218,8 +218,8 @@ properties:
   strategies:
     description: >-
       Continual strategies compared in the cpd tables: names of cpd.distill.strategies'
-      registry (Naive, Cumulative, ReplayBR, ReplayEX, ReplayRP, ReplayRPR, LwF, OnlineEWC) or of a
-      strategy_modules file; checked against it after the schema (Joint is the loss table's).
+      registry (Naive, Cumulative, ReplayBR, ReplayEX, ReplayRP, ReplayRPR, ReplayHerding, LwF,
+      OnlineEWC) or of a strategy_modules file; checked against it after the schema (Joint is the loss table's).
     type: array
     minItems: 1
     uniqueItems: true
