@@ -167,7 +167,8 @@ class _ExpertCallback(BaseCallback):
         self._log_progress(time.monotonic())
 
 
-def _make_vec_env(object_name: str, physics: PhysicsConfig, ppo: PPOConfig) -> DummyVecEnv:
+def make_vec_env(object_name: str, physics: PhysicsConfig, ppo: PPOConfig) -> DummyVecEnv:
+    """The training envs of an expert job: ``ppo.n_envs`` monitored envs in one process."""
     factory = functools.partial(monitored_env, object_name, physics, ppo.reward_scale)
     return DummyVecEnv([factory] * ppo.n_envs)
 
@@ -320,7 +321,7 @@ def train_expert(
         )
         checkpoints = Checkpoints(checkpoint_dir, fingerprint)
         top = TopModels(checkpoint_dir / "top", top_k)
-        env = _make_vec_env(object_name, physics, ppo)
+        env = make_vec_env(object_name, physics, ppo)
         evaluate = _Evaluator(object_name, physics, ppo.eval_episodes, seed)
         try:
             model, state = _start_or_resume(checkpoints, env, ppo, seed, top, residual)
