@@ -7,7 +7,7 @@ import sys
 from snakemake.logging import logger
 from snakemake.utils import min_version
 
-from cpd.cluster import announce_run, check_partition_limits
+from cpd.cluster import after_dry_run, announce_run, check_partition_limits
 from cpd.config import ConfigError, check_config_files, is_dry_run, validate_config
 from cpd.distill.plugins import use_strategy_modules
 from cpd.recovery import advise_after_kill
@@ -44,6 +44,11 @@ advise_after_kill(workflow)
 # their partition's MaxTime, which Slurm would keep pending forever.
 onstart:
     check_partition_limits(workflow)
+
+
+# A dry run never calls onstart: the same verdict once Snakemake has printed its plan.
+if is_dry_run(sys.argv[1:]):
+    after_dry_run(workflow)
 
 
 report: "workflow/report/workflow.rst"

@@ -488,6 +488,26 @@ def test_the_profile_refuses_before_submitting_jobs_over_max_time(tmp_path: Path
     assert first.startswith(f"cpd: config config.yaml + workflow/configs/paper.yaml + {SMOKE};")
 
 
+@pytest.mark.slow
+def test_a_dry_run_prints_the_same_verdict(tmp_path: Path) -> None:
+    """-n never calls onstart: the verdict comes after the plan, and the dry run exits 0."""
+    workflow = copy_workflow(tmp_path)
+    result = snakemake(
+        workflow,
+        *("-n", "--profile", PROFILE_DIR, f"{SMOKE_RESULTS}/tables/cpd_M100.csv"),
+        *("--configfile", SMOKE),
+        env=fake_slurm(tmp_path / "fakebin", "30"),
+        timeout=300,
+    )
+    output = result.stdout
+    assert result.returncode == 0, output
+    plan_end = output.index("This was a dry-run")
+    verdict = output.index("cpd: refusing to submit: 5 rule(s)")
+    assert verdict > plan_end and "sbatch must not run" not in output
+    assert "distill_replay: 4 job(s) of 240 min (4 h); partition short (the default)" in output
+    assert "all:" not in output[verdict:]
+
+
 ATTEMPT = textwrap.dedent(
     """
     import logging, os, signal, sys, time

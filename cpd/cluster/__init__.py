@@ -20,6 +20,6 @@ No job imports this package (the Snakefile does), so editing it reruns nothing.
 """
 
 from cpd.cluster.announce import announce_run
-from cpd.cluster.check import check_partition_limits
+from cpd.cluster.check import after_dry_run, check_partition_limits
 
-__all__ = ["announce_run", "check_partition_limits"]
+__all__ = ["after_dry_run", "announce_run", "check_partition_limits"]

@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import atexit
 import os
 import subprocess
+import sys
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-from cpd.cluster.announce import profile_setting, scale_of
+from cpd.cluster.announce import profile_setting, profile_value, scale_of
 from cpd.cluster.limits import Partitions, UnknownPartition, read_partitions
 from cpd.cluster.refusal import (
     CHECK_ENV,
@@ -16,6 +18,7 @@ from cpd.cluster.refusal import (
     over_limit,
     refusal,
     requests_of,
+    submitted,
     update_minutes,
 )
 from cpd.plan import PlannedJob
@@ -77,6 +80,82 @@ def dry_run_verdict(
     return partition_verdict(requests, partitions, retries, update_minutes(config, scale))[1]
 
 
+def _checked_executor(workflow: Any) -> bool:
+    """Whether this Snakemake's jobs go to Slurm (or the check is forced), in the main one."""
+    mode = os.environ.get(CHECK_ENV, "")
+    plugin = getattr(workflow, "executor_plugin", None)
+    executor = getattr(plugin, "cli_prefix", None)
+    if mode == "never" or not workflow.is_main_process:
+        return False
+    return executor == "slurm" or mode == "always"
+
+
+def _verdict(workflow: Any, run: Any, keep: Any = submitted) -> tuple[bool, str] | None:
+    """The check's verdict on the DAG Snakemake built; None where sinfo does not answer."""
+    from snakemake.logging import logger
+
+    partitions = read_partitions(run)
+    if partitions is None:
+        return None
+    dag = workflow.dag
+    # Finished ones too: after a dry run Snakemake's dry-run executor has 'finished' them.
+    requests = requests_of(dag.needrun_jobs(exclude_finished=False), dag.get_job_group, keep)
+    missing = sorted({rule for r in requests if r.runtime_min is None for rule in r.rules})
+    if missing:
+        logger.warning(
+            f"cpd: no runtime for {', '.join(missing)}: submitted without --time, Slurm gives "
+            f"them the partition's DefaultTime; set it in {PROFILE} (set-resources)"
+        )
+    scale = scale_of(["config.yaml", *workflow.overwrite_configfiles])
+    return partition_verdict(
+        requests,
+        partitions,
+        workflow.execution_settings.retries,
+        update_minutes(workflow.config, scale),
+        profile_setting("set-resources") or PROFILE,
+    )
+
+
+def requested_executor(argv: Sequence[str]) -> str | None:
+    """The executor a command line asks for (``--executor``/``-e``, else its profile's).
+
+    A dry run runs Snakemake's own dry-run executor, so the one the command
+    names is read from the command line and the profiles.
+    """
+    for k, arg in enumerate(argv):
+        if arg in ("--executor", "-e") and k + 1 < len(argv):
+            return argv[k + 1]
+        if arg.startswith("--executor="):
+            return arg.split("=", 1)[1]
+    named = profile_value("executor", argv)
+    return str(named) if named else None
+
+
+def after_dry_run(workflow: Any, run: Any = subprocess.run) -> None:
+    """In a dry run, the same verdict once Snakemake has built and printed its DAG.
+
+    Snakemake calls ``onstart`` only when it runs jobs, so the Snakefile registers
+    this (at exit) for a dry run instead; it prints, and the dry run's exit code
+    stays Snakemake's.
+    """
+    mode = os.environ.get(CHECK_ENV, "")
+    if mode == "never" or not workflow.is_main_process:
+        return
+    if requested_executor(sys.argv) != "slurm" and mode != "always":
+        return
+
+    def report() -> None:
+        if workflow.dag is None:  # the DAG was never built (an error before it)
+            return
+        # Under the dry-run executor every job counts as local; only all's kind is left out
+        # (this workflow declares no localrules).
+        verdict = _verdict(workflow, run, keep=lambda job: not job.is_norun)
+        if verdict is not None:
+            print(verdict[1], file=sys.stderr)
+
+    atexit.register(report)
+
+
 def check_partition_limits(workflow: Any, run: Any = subprocess.run) -> None:
     """Refuse, before any submission, jobs that ask for more time than their partition allows.
 
@@ -88,32 +167,12 @@ def check_partition_limits(workflow: Any, run: Any = subprocess.run) -> None:
     from snakemake.logging import logger
     from snakemake_interface_common.exceptions import WorkflowError
 
-    mode = os.environ.get(CHECK_ENV, "")
-    plugin = getattr(workflow, "executor_plugin", None)
-    executor = getattr(plugin, "cli_prefix", None)
-    if mode == "never" or not workflow.is_main_process:
+    if not _checked_executor(workflow):
         return
-    if executor != "slurm" and mode != "always":
+    verdict = _verdict(workflow, run)
+    if verdict is None:
         return
-    partitions = read_partitions(run)
-    if partitions is None:
-        return
-    dag = workflow.dag
-    requests = requests_of(dag.needrun_jobs(), dag.get_job_group)
-    missing = sorted({rule for r in requests if r.runtime_min is None for rule in r.rules})
-    if missing:
-        logger.warning(
-            f"cpd: no runtime for {', '.join(missing)}: submitted without --time, Slurm gives "
-            f"them the partition's DefaultTime; set it in {PROFILE} (set-resources)"
-        )
-    scale = scale_of(["config.yaml", *workflow.overwrite_configfiles])
-    fits, message = partition_verdict(
-        requests,
-        partitions,
-        workflow.execution_settings.retries,
-        update_minutes(workflow.config, scale),
-        profile_setting("set-resources") or PROFILE,
-    )
+    fits, message = verdict
     if not fits:
         logger.error(message)
         raise WorkflowError("jobs exceed their partition's limits (see above); nothing submitted")

@@ -45,19 +45,26 @@ class Request:
     jobs: int
 
 
-def requests_of(jobs: Iterable[Any], group_of: Any = lambda job: None) -> list[Request]:
+def submitted(job: Any) -> bool:
+    """Whether Slurm gets this job: not ``all`` (nothing to run), not a local rule."""
+    return not getattr(job, "is_norun", False) and not getattr(job, "is_local", False)
+
+
+def requests_of(
+    jobs: Iterable[Any], group_of: Any = lambda job: None, keep: Any = submitted
+) -> list[Request]:
     """One :class:`Request` per rule or group, partition and runtime among ``jobs``.
 
     ``jobs`` are Snakemake jobs (``rule.name``, ``resources``); ``group_of``
     maps a job to its group job (``dag.get_job_group``), which is submitted as
-    one Slurm job with the sum of its members' runtimes. Jobs that are never
-    submitted (``all``: nothing to run; local rules: run by the main Snakemake)
-    are left out.
+    one Slurm job with the sum of its members' runtimes. Jobs that ``keep``
+    refuses are left out (by default those never submitted: ``all``, which has
+    nothing to run, and local rules, run by the main Snakemake).
     """
     counts: dict[tuple[str, tuple[str, ...], str | None, float | None], int] = {}
     seen_groups: set[int] = set()
     for job in jobs:
-        if getattr(job, "is_norun", False) or getattr(job, "is_local", False):
+        if not keep(job):
             continue
         group = group_of(job)
         if group is not None:
