@@ -315,12 +315,11 @@ def _package_copy(tmp_path: Path) -> Path:
 def test_a_changed_module_that_no_list_names_misses(cached, tmp_path: Path) -> None:
     reference, cache = cached
     site = _package_copy(tmp_path)
-    config_py = site / "cpd" / "config.py"
-    config_py.write_text(
-        config_py.read_text().replace(
-            "REFERENCE_TIME_STEP = 0.0004", "REFERENCE_TIME_STEP = 0.0005"
-        )
-    )
+    sections = site / "cpd" / "config" / "sections.py"
+    text = sections.read_text()
+    changed = text.replace("REFERENCE_TIME_STEP = 0.0004", "REFERENCE_TIME_STEP = 0.0005")
+    assert changed != text
+    sections.write_text(changed)
     env = {"PYTHONPATH": str(site)}
     directory = fresh(tmp_path)
     build(directory, EXPERT_SCORES, cache, env=env)
