@@ -16,7 +16,8 @@ from cpd.recovery import command_line, incomplete_outputs, killed_run_advice, lo
 TINY = """
 rule a:
     output: "out.txt"
-    shell: "echo partial > {output}; sleep 60; echo done >> {output}"
+    params: pause=config.get("pause", 60)
+    shell: "echo partial > {output}; sleep {params.pause}; echo done >> {output}"
 """
 
 
@@ -62,7 +63,7 @@ def test_a_run_killed_under_rerun_incomplete_recovers_as_advised(tmp_path: Path)
     assert f"1. {command} --unlock; 2. {command} --rerun-incomplete" in advice
     assert killed_run_advice(tmp_path, rerun_incomplete=True, command=command) is None
     for step in ("--unlock", "--rerun-incomplete"):
-        result = tiny(tmp_path, step)
+        result = tiny(tmp_path, step, "--config", "pause=0")  # the rebuilt job need not wait
         assert result.returncode == 0, result.stdout + result.stderr
     assert (tmp_path / "out.txt").read_text() == "partial\ndone\n"
     assert killed_run_advice(tmp_path, rerun_incomplete=False, command=command) is None
