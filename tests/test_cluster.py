@@ -9,13 +9,22 @@ import os
 import subprocess
 import sys
 import textwrap
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import pytest
 import torch
-from conftest import REPO, SMOKE, SMOKE_RESULTS, copy_workflow, snakemake, tiny_config
+from conftest import (
+    REPO,
+    SMOKE,
+    SMOKE_RESULTS,
+    SNAKEMAKE,
+    copy_workflow,
+    snakemake,
+    tiny_config,
+)
 
 from cpd.attempts import (
     LOCK_ENV,
@@ -42,6 +51,7 @@ from cpd.config import read_yaml
 from cpd.experts.select import load_expert
 from cpd.experts.train import ExpertFiles, train_expert
 from cpd.plan import planned_jobs
+from cpd.store.cache import CACHE_ENV
 from cpd.store.provenance import make_provenance
 
 
@@ -316,6 +326,40 @@ def test_a_second_job_for_the_same_expert_waits_naming_the_first(tmp_path: Path)
     assert f"pid {holder.pid} on " in err and "Slurm job 4242" in err and "waiting for it" in err
     assert not checkpoint.exists()  # the lock file is beside the directory, not in it
     assert (tmp_path / "seed0.ckpt.lock").read_text().startswith(f"pid {second.pid} on ")
+
+
+@pytest.mark.slow
+def test_a_rerun_beside_a_leftover_expert_job_waits_and_spends_no_retry(tmp_path: Path) -> None:
+    """The drill of docs/cluster.md without Slurm: the main Snakemake killed (its expert
+    job lives on), --unlock, the rerun; its job waits for the leftover's lock, resumes at
+    its end and succeeds at the first attempt."""
+    workflow = copy_workflow(tmp_path)
+    (workflow / "longer.yaml").write_text("ppo: {total_timesteps: 18000, eval_every: 3000}\n")
+    args = [f"{SMOKE_RESULTS}/experts/cube/seed0/best_model.zip", "--configfile", SMOKE]
+    args.append("longer.yaml")
+    log = workflow / "logs" / "smoke" / "train_expert" / "cube" / "seed0.log"
+    history = log.with_name(log.name + ".history")
+    first = subprocess.Popen(
+        [*SNAKEMAKE, "-j1", *args],
+        cwd=workflow,
+        env={**os.environ, CACHE_ENV: "off"},
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    deadline = time.monotonic() + 300
+    while time.monotonic() < deadline and not (
+        history.is_file() and "training cube seed 0 from step 0" in history.read_text()
+    ):
+        time.sleep(0.5)
+    first.kill()  # the main Snakemake only: its job goes on, as a Slurm job would
+    first.wait()
+    assert snakemake(workflow, "--unlock", *args).returncode == 0
+    rerun = snakemake(workflow, "-j1", "--rerun-incomplete", *args, timeout=600)
+    assert rerun.returncode == 0, rerun.stdout[-3000:]
+    assert "Trying to restart" not in rerun.stdout
+    text = history.read_text()
+    assert "is being trained by another job" in text and "waiting for it" in text
+    assert "training cube seed 0 from step 18000 to 18000" in text
 
 
 @pytest.mark.parametrize("code", [errno.ENOSYS, errno.EOPNOTSUPP, errno.ENOLCK])
