@@ -80,11 +80,9 @@ def dry_run_verdict(
     return partition_verdict(requests, partitions, retries, update_minutes(config, scale))[1]
 
 
-def _checked_executor(workflow: Any) -> bool:
-    """Whether this Snakemake's jobs go to Slurm (or the check is forced), in the main one."""
+def _checked(workflow: Any, executor: str | None) -> bool:
+    """Whether to check: the main Snakemake, jobs for Slurm (or the check forced, or off)."""
     mode = os.environ.get(CHECK_ENV, "")
-    plugin = getattr(workflow, "executor_plugin", None)
-    executor = getattr(plugin, "cli_prefix", None)
     if mode == "never" or not workflow.is_main_process:
         return False
     return executor == "slurm" or mode == "always"
@@ -138,10 +136,7 @@ def after_dry_run(workflow: Any, run: Any = subprocess.run) -> None:
     this (at exit) for a dry run instead; it prints, and the dry run's exit code
     stays Snakemake's.
     """
-    mode = os.environ.get(CHECK_ENV, "")
-    if mode == "never" or not workflow.is_main_process:
-        return
-    if requested_executor(sys.argv) != "slurm" and mode != "always":
+    if not _checked(workflow, requested_executor(sys.argv)):
         return
 
     def report() -> None:
@@ -167,7 +162,8 @@ def check_partition_limits(workflow: Any, run: Any = subprocess.run) -> None:
     from snakemake.logging import logger
     from snakemake_interface_common.exceptions import WorkflowError
 
-    if not _checked_executor(workflow):
+    plugin = getattr(workflow, "executor_plugin", None)
+    if not _checked(workflow, getattr(plugin, "cli_prefix", None)):
         return
     verdict = _verdict(workflow, run)
     if verdict is None:
