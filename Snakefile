@@ -47,7 +47,8 @@ onstart:
 
 
 # A dry run never calls onstart: the same verdict once Snakemake has printed its plan.
-if is_dry_run(sys.argv[1:]):
+DRY_RUN = is_dry_run(sys.argv[1:])
+if DRY_RUN:
     after_dry_run(workflow)
 
 
@@ -68,7 +69,7 @@ include: "workflow/rules/manifest.smk"
 # outputs of jobs still running as gone. A dry run (and `cpd plan`) changes
 # nothing: it says what a real run would set aside.
 if workflow.is_main_process:
-    if is_dry_run(sys.argv[1:]):
+    if DRY_RUN:
         for stale in stale_outputs(made_from_as_recorded(made_from())):
             logger.warning(
                 f"{stale}: made from inputs that are gone; a real run would move it to "
