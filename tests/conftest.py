@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
 import os
 import shutil
 import subprocess
 import sys
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -77,19 +79,86 @@ def snakemake(
     )
 
 
+def _session_root(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The temporary directory every pytest-xdist worker of this session shares."""
+    base = tmp_path_factory.getbasetemp()
+    return base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base
+
+
+@contextlib.contextmanager
+def _exclusive(path: Path) -> Iterator[None]:
+    """Hold an exclusive lock on ``path`` (created): one worker at a time inside."""
+    with open(path, "a") as handle:
+        fcntl.flock(handle, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(handle, fcntl.LOCK_UN)
+
+
 @pytest.fixture(scope="session")
 def smoke_cache(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """The output cache that ``smoke_tree`` fills as it computes (the cache drills' too)."""
-    return tmp_path_factory.mktemp("smoke-cache")
+    cache = _session_root(tmp_path_factory) / "smoke-cache"
+    cache.mkdir(exist_ok=True)
+    return cache
 
 
 @pytest.fixture(scope="session")
 def smoke_tree(tmp_path_factory: pytest.TempPathFactory, smoke_cache: Path) -> Path:
     """A workflow copy on which the smoke config has built every result (read-only use),
-    computed into the empty ``smoke_cache``: one smoke build serves both."""
-    directory = copy_workflow(tmp_path_factory.mktemp("smoke"))
-    result = snakemake(
-        directory, "-j2", MANIFEST, "--configfile", SMOKE, timeout=1500, cache=smoke_cache
-    )
-    assert result.returncode == 0, result.stdout[-5000:]
+    computed into the empty ``smoke_cache``: one smoke build serves both, and every
+    pytest-xdist worker (the first to ask builds it, the others wait for it)."""
+    root = _session_root(tmp_path_factory)
+    directory, done, failed = root / "smoke", root / "smoke.done", root / "smoke.failed"
+    with _exclusive(root / "smoke.lock"):
+        if failed.exists():
+            pytest.fail(f"the shared smoke build failed:\n{failed.read_text()}")
+        if not done.exists():
+            directory.mkdir()
+            copy_workflow(directory)
+            result = snakemake(
+                directory, "-j2", MANIFEST, "--configfile", SMOKE, timeout=1500, cache=smoke_cache
+            )
+            if result.returncode != 0:
+                failed.write_text(result.stdout[-5000:])
+                pytest.fail(f"the shared smoke build failed:\n{result.stdout[-5000:]}")
+            done.touch()
     return directory
+
+
+def _worker_group(item: pytest.Item) -> str | None:
+    """The pytest-xdist group that keeps ``item`` on one worker with the other tests of
+    its module, where the module builds a fixture of module scope (built once, not once
+    per worker)."""
+    info = getattr(item, "_fixtureinfo", None)
+    if info is None:
+        return None
+    if any(defs and defs[-1].scope == "module" for defs in info.name2fixturedefs.values()):
+        return item.module.__name__
+    return None
+
+
+def _order(item: pytest.Item, first_reader: pytest.Item | None) -> int:
+    """Longest first, so two workers finish together: the shared smoke build starts at
+    once (on one worker), the slow tests that do not wait for it run beside it, then
+    the slow ones that read it, then the fast ones."""
+    if item is first_reader:
+        return 0
+    if item.get_closest_marker("slow") is None:
+        return 3
+    return 2 if "smoke_tree" in item.fixturenames else 1
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    groups = {item: _worker_group(item) for item in items}
+    for item, group in groups.items():
+        if group is not None:
+            item.add_marker(pytest.mark.xdist_group(group))
+    first_reader = next((i for i in items if "smoke_tree" in i.fixturenames), None)
+    order = {item: _order(item, first_reader) for item in items}
+    group_order: dict[str, int] = {}
+    for item, group in groups.items():  # a group keeps its tests together, at its first's
+        if group is not None:
+            group_order[group] = min(group_order.get(group, 3), order[item])
+    items.sort(key=lambda i: group_order[groups[i]] if groups[i] is not None else order[i])
