@@ -197,9 +197,11 @@ def entry_of(cache: Path, reference: Path, output: str) -> Path:
     return found[0]
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture
 def cached(smoke_tree: Path, smoke_cache: Path) -> tuple[Path, Path]:
-    """(the finished smoke tree, computed into a fresh cache; that cache), read-only."""
+    """(the finished smoke tree, computed into a fresh cache; that cache). Drills only add
+    entries to that cache; one that damages or replaces an entry takes a ``private`` copy,
+    so drills may run beside each other (pytest-xdist) and read the same entries."""
     assert _restored(smoke_tree) == 0
     return smoke_tree, smoke_cache
 
@@ -212,8 +214,10 @@ def fresh(tmp_path: Path, name: str = "tree") -> Path:
 
 def private(cache: Path, tmp_path: Path) -> Path:
     """A copy of the shared cache for a drill that damages or replaces entries, so the
-    shared one stays as the reference tree made it for the other drills."""
-    return Path(shutil.copytree(cache, tmp_path / "private-cache"))
+    shared one stays as the reference tree made it for the other drills. Entries being
+    written beside it (dot-named until one rename publishes them) are left out."""
+    copy = tmp_path / "private-cache"
+    return Path(shutil.copytree(cache, copy, ignore=shutil.ignore_patterns(".*")))
 
 
 def same_file(a: Path, b: Path, name: str) -> bool:
@@ -260,7 +264,8 @@ def test_a_second_results_tree_restores_every_job_from_one_cache(cached, tmp_pat
 
 @pytest.mark.slow
 def test_an_altered_entry_is_set_aside_and_recomputed(cached, tmp_path: Path) -> None:
-    reference, cache = cached
+    reference, shared = cached
+    cache = private(shared, tmp_path)
     scores = "cpd/ReplayBR/M100/kl/run0/scores.csv"
     entry = entry_of(cache, reference, scores)
     stored = entry / "files" / scores
@@ -359,8 +364,8 @@ def test_a_truncated_cached_model_is_a_miss(cached, tmp_path: Path) -> None:
     assert same_file(directory, reference, EXPERT_SCORES)
     assert "sha256 differs" in (directory / "logs/smoke/train_expert/cube/seed0.log").read_text()
     # The recomputed expert has the same bytes, so every other job restores: no cascade.
-    # (the selection is not cached: it is cheap): two gaits, seed 1 and the evaluation.
-    assert _restored(directory) == 4
+    # two gaits, seed 1, the selection and the evaluation.
+    assert _restored(directory) == 5
 
 
 @pytest.mark.slow
