@@ -3,8 +3,7 @@
 # (3 runs), at 50 jobs instead of the full default's 181; findings that need
 # M = 10, M = 1000 or other losses say "not measured". Its own results tree:
 # provenance records inputs relative to the file that records them, so the cache
-# restores every job a default run stored (selection, not cached, is recomputed
-# to the same bytes).
+# restores every job a default run stored.
 #   .venv/bin/snakemake -j2 results-default-M100/findings.md --configfile workflow/configs/default_M100.yaml
 results_dir: results-default-M100
 logs_dir: logs/default-M100
