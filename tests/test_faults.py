@@ -1,5 +1,6 @@
 """Fault drills on real smoke runs: after each fault the ordinary command gives the
-uninterrupted run's table, byte for byte, or a message that says what to do (slow)."""
+uninterrupted run's table (the shared smoke tree's), byte for byte, or a message that
+says what to do (slow)."""
 
 from __future__ import annotations
 
@@ -20,30 +21,12 @@ from conftest import SMOKE, SMOKE_RESULTS, SNAKEMAKE, copy_workflow, snakemake
 from cpd.experts.select import load_expert
 from cpd.store.cache import CACHE_ENV
 
-# PPO budgets long enough (10 rollouts) to kill an expert half-way.
-DRILL = "drill.yaml"
 TABLE = f"{SMOKE_RESULTS}/tables/cpd_M100.csv"
 pytestmark = pytest.mark.slow
 
 
-def _write_drill_config(directory: Path) -> None:
-    config = yaml.safe_load((directory / SMOKE).read_text())
-    config["ppo"]["total_timesteps"] = 1000
-    (directory / DRILL).write_text(yaml.safe_dump(config))
-
-
 def build(directory: Path, *extra: str) -> subprocess.CompletedProcess:
-    return snakemake(directory, "-j2", TABLE, "--configfile", DRILL, *extra, timeout=1500)
-
-
-@pytest.fixture(scope="module")
-def reference(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """The uninterrupted run of the drill config."""
-    directory = copy_workflow(tmp_path_factory.mktemp("reference"))
-    _write_drill_config(directory)
-    result = build(directory)
-    assert result.returncode == 0, result.stdout[-4000:]
-    return directory
+    return snakemake(directory, "-j2", TABLE, "--configfile", SMOKE, *extra, timeout=1500)
 
 
 def clone(reference: Path, tmp_path: Path) -> Path:
@@ -56,7 +39,7 @@ def clone(reference: Path, tmp_path: Path) -> Path:
 def kill_when(directory: Path, ready, timeout: float = 900) -> None:
     """Start the build in its own process group; kill -9 the group once ``ready()``."""
     process = subprocess.Popen(
-        [*SNAKEMAKE, "-j2", TABLE, "--configfile", DRILL],
+        [*SNAKEMAKE, "-j2", TABLE, "--configfile", SMOKE],
         cwd=directory,
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
@@ -76,7 +59,7 @@ def kill_when(directory: Path, ready, timeout: float = 900) -> None:
 
 def recover(directory: Path) -> subprocess.CompletedProcess:
     """What the README says after a crash: unlock, then the same command."""
-    assert snakemake(directory, "--unlock", "--configfile", DRILL).returncode == 0
+    assert snakemake(directory, "--unlock", "--configfile", SMOKE).returncode == 0
     result = build(directory)
     if "--rerun-incomplete" in result.stdout:
         result = build(directory, "--rerun-incomplete")
@@ -87,14 +70,19 @@ def assert_same_table(directory: Path, reference: Path) -> None:
     assert (directory / TABLE).read_bytes() == (reference / TABLE).read_bytes()
 
 
-def test_kill_during_an_expert_resumes_it_to_the_same_expert(reference: Path, tmp_path: Path):
+def test_kill_during_an_expert_resumes_it_to_the_same_expert(
+    request: pytest.FixtureRequest, tmp_path: Path
+):
+    """Killed between the two rollouts of the smoke budget (200 steps, a checkpoint per
+    rollout of 100); the uninterrupted run is the shared smoke tree, asked for only after
+    the drill, so the drill runs beside its build."""
     directory = copy_workflow(tmp_path)
-    _write_drill_config(directory)
+    budget = yaml.safe_load((directory / SMOKE).read_text())["ppo"]["total_timesteps"]
     pointer = directory / SMOKE_RESULTS / "experts" / "rect" / "seed1.ckpt" / "latest.json"
 
     def half_way() -> bool:
         try:
-            return 500 <= json.loads(pointer.read_text())["steps"] < 1000
+            return 0 < json.loads(pointer.read_text())["steps"] < budget
         except (OSError, ValueError):
             return False
 
@@ -102,8 +90,9 @@ def test_kill_during_an_expert_resumes_it_to_the_same_expert(reference: Path, tm
     result = recover(directory)
     assert result.returncode == 0, result.stdout[-4000:]
     log = (directory / "logs" / "smoke" / "train_expert" / "rect" / "seed1.log").read_text()
-    resumed = re.search(r"training rect seed 1 from step (\d+) to 1000", log)
-    assert resumed and int(resumed[1]) >= 500, log[-2000:]
+    resumed = re.search(rf"training rect seed 1 from step (\d+) to {budget}", log)
+    assert resumed and int(resumed[1]) > 0, log[-2000:]
+    reference = request.getfixturevalue("smoke_tree")
     expert = f"{SMOKE_RESULTS}/experts/rect/seed1/final_model.zip"
     resumed_weights = load_expert(directory / expert).policy.state_dict()
     for name, value in load_expert(reference / expert).policy.state_dict().items():
@@ -111,8 +100,8 @@ def test_kill_during_an_expert_resumes_it_to_the_same_expert(reference: Path, tm
     assert_same_table(directory, reference)
 
 
-def test_kill_during_distillation_then_the_ordinary_command(reference: Path, tmp_path: Path):
-    directory = clone(reference, tmp_path)
+def test_kill_during_distillation_then_the_ordinary_command(smoke_tree: Path, tmp_path: Path):
+    directory = clone(smoke_tree, tmp_path)
     shutil.rmtree(directory / SMOKE_RESULTS / "cpd")
     logs = directory / "logs" / "smoke" / "distill"
     shutil.rmtree(logs)
@@ -123,23 +112,23 @@ def test_kill_during_distillation_then_the_ordinary_command(reference: Path, tmp
     kill_when(directory, distilling)
     result = recover(directory)
     assert result.returncode == 0, result.stdout[-4000:]
-    assert_same_table(directory, reference)
+    assert_same_table(directory, smoke_tree)
 
 
-def test_a_table_whose_runs_are_gone_is_rebuilt(reference: Path, tmp_path: Path):
+def test_a_table_whose_runs_are_gone_is_rebuilt(smoke_tree: Path, tmp_path: Path):
     """As after distillation jobs that all failed (and removed their outputs)."""
-    directory = clone(reference, tmp_path)
+    directory = clone(smoke_tree, tmp_path)
     shutil.rmtree(directory / SMOKE_RESULTS / "cpd")
-    dry = snakemake(directory, "-n", TABLE, "--configfile", DRILL)
+    dry = snakemake(directory, "-n", TABLE, "--configfile", SMOKE)
     assert f"{TABLE}: made from inputs that are gone; a real run would move it" in dry.stdout
     assert (directory / TABLE).is_file()  # the dry run moved nothing
     result = build(directory)
     assert result.returncode == 0, result.stdout[-4000:]
-    assert_same_table(directory, reference)
+    assert_same_table(directory, smoke_tree)
 
 
-def test_truncated_demonstrations_are_named_then_rebuilt(reference: Path, tmp_path: Path):
-    directory = clone(reference, tmp_path)
+def test_truncated_demonstrations_are_named_then_rebuilt(smoke_tree: Path, tmp_path: Path):
+    directory = clone(smoke_tree, tmp_path)
     demos = directory / SMOKE_RESULTS / "demos" / "cube.h5"
     demos.write_bytes(demos.read_bytes()[:1000])
     shutil.rmtree(directory / SMOKE_RESULTS / "cpd" / "Naive")  # a job must read them
@@ -150,11 +139,11 @@ def test_truncated_demonstrations_are_named_then_rebuilt(reference: Path, tmp_pa
     assert "rule sample_demos" in logs
     result = build(directory)
     assert result.returncode == 0, result.stdout[-4000:]
-    assert_same_table(directory, reference)
+    assert_same_table(directory, smoke_tree)
 
 
-def test_a_corrupt_expert_is_named_then_rebuilt(reference: Path, tmp_path: Path):
-    directory = clone(reference, tmp_path)
+def test_a_corrupt_expert_is_named_then_rebuilt(smoke_tree: Path, tmp_path: Path):
+    directory = clone(smoke_tree, tmp_path)
     selected = directory / SMOKE_RESULTS / "experts" / "rect" / "selected_model.zip"
     selected.write_bytes(b"\0" * 100)
     (directory / SMOKE_RESULTS / "demos" / "rect.h5").unlink()  # sample_demos reads it
@@ -174,12 +163,12 @@ def test_a_corrupt_expert_is_named_then_rebuilt(reference: Path, tmp_path: Path)
     assert "FileNotFoundError" not in text
     result = build(directory)
     assert result.returncode == 0, result.stdout[-4000:]
-    assert_same_table(directory, reference)
+    assert_same_table(directory, smoke_tree)
 
 
-def test_a_float_for_an_integer_deletes_nothing(reference: Path, tmp_path: Path):
-    directory = clone(reference, tmp_path)
-    config = yaml.safe_load((directory / DRILL).read_text())
+def test_a_float_for_an_integer_deletes_nothing(smoke_tree: Path, tmp_path: Path):
+    directory = clone(smoke_tree, tmp_path)
+    config = yaml.safe_load((directory / SMOKE).read_text())
     config["eval"]["episodes"] = 1.0
     (directory / "float.yaml").write_text(yaml.safe_dump(config))
     scores = directory / SMOKE_RESULTS / "experts" / "cube" / "scores.csv"
