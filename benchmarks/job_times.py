@@ -12,9 +12,11 @@ chance to write its row (SIGKILL, out of memory) still has its header line in
 
 Summed per rule, the times give the core-time of the whole target; divided by
 the cores of ``-j`` they bound its wall time from below (jobs wait for their
-inputs, so the real wall time is longer).
+inputs, so the real wall time is longer). A logs directory that several runs
+wrote keeps every run's attempts: ``--since`` (UTC, ISO 8601) counts only the
+attempts (and benchmark files) of the run that started then.
 
-    python benchmarks/job_times.py [logs/benchmarks] [--cores 2]
+    python benchmarks/job_times.py [logs/benchmarks] [--cores 2] [--since 2026-12-24T00:53:00]
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ from __future__ import annotations
 import argparse
 import csv
 from dataclasses import dataclass
+from datetime import UTC, datetime
 from pathlib import Path
 
 HEADER = "==== attempt started "
@@ -49,15 +52,25 @@ def _other_scale(path: Path, logs: Path) -> bool:
     )
 
 
-def job_times(root: Path, logs: Path | None = None) -> dict[str, dict[str, Job]]:
+def _started(row: dict[str, str]) -> datetime:
+    return datetime.fromisoformat(row["start"].replace("Z", "+00:00"))
+
+
+def job_times(
+    root: Path, logs: Path | None = None, since: datetime | None = None
+) -> dict[str, dict[str, Job]]:
     """Every job by rule (the first directory) and name: from attempts, else benchmarks.
 
     ``root`` is the benchmarks directory; ``logs`` (default: its parent, where
-    the workflow puts it) holds the jobs' logs with their attempt records.
+    the workflow puts it) holds the jobs' logs with their attempt records. With
+    ``since``, only attempts started then or later count, and benchmark files
+    written then or later.
     """
     logs = root.parent if logs is None else logs
     jobs: dict[str, dict[str, Job]] = {}
     for path in sorted(root.rglob("*.tsv")):
+        if since is not None and path.stat().st_mtime < since.timestamp():
+            continue
         rows = _rows(path)
         if rows:  # a job's file has its header and one row
             rule, *name = path.relative_to(root).with_suffix("").parts
@@ -70,6 +83,13 @@ def job_times(root: Path, logs: Path | None = None) -> dict[str, dict[str, Job]]
         rows = _rows(path)
         history = path.with_name(path.name.removesuffix(".attempts.tsv") + ".history")
         started = history.read_text().count(HEADER) if history.is_file() else len(rows)
+        if since is not None:
+            earlier = sum(_started(row) < since for row in rows)
+            rows = [row for row in rows if _started(row) >= since]
+            started -= earlier
+            if not rows:
+                jobs.get(rule, {}).pop(key, None)
+                continue
         jobs.setdefault(rule, {})[key] = Job(
             sum(float(row["s"]) for row in rows), len(rows), max(0, started - len(rows))
         )
@@ -80,8 +100,10 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("root", nargs="?", type=Path, default=Path("logs/benchmarks"))
     parser.add_argument("--cores", type=int, default=2)
+    parser.add_argument("--since", type=datetime.fromisoformat, default=None, help="UTC")
     args = parser.parse_args()
-    times = job_times(args.root)
+    since = None if args.since is None else args.since.replace(tzinfo=args.since.tzinfo or UTC)
+    times = job_times(args.root, since=since)
     if not times:
         raise SystemExit(f"{args.root}: no benchmark files (has the workflow run?)")
     print("| rule | jobs | attempts | total min | mean min | max min |")

@@ -11,6 +11,7 @@ import sys
 import textwrap
 import time
 from dataclasses import dataclass, field
+from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
@@ -613,3 +614,29 @@ def test_logs_and_times_keep_every_attempt(tmp_path: Path) -> None:
     assert expert.attempts == 3 and expert.unrecorded == 1
     assert expert.seconds == pytest.approx(sum(float(row["s"]) for row in rows))
     assert times["sample_demos"]["cube"].seconds == 5.0
+
+
+def test_times_since_a_run_started_leave_earlier_runs_out(tmp_path: Path) -> None:
+    """A logs directory reused by a later run: ``since`` counts that run's attempts only."""
+    module = load_job_times()
+    logs = tmp_path / "logs"
+    demos = logs / "sample_demos" / "cube.log.attempts.tsv"
+    demos.parent.mkdir(parents=True)
+    demos.write_text(
+        "start\tend\ts\tslurm_job_id\thost\tpid\n"
+        "2026-12-23T22:49:06Z\t2026-12-23T22:56:14Z\t428.5\t\tvm\t1\n"
+        "2026-12-24T00:55:22Z\t2026-12-24T01:02:36Z\t434.5\t\tvm\t2\n"
+    )
+    gait = logs / "search_gait" / "cube" / "seed0.log.attempts.tsv"
+    gait.parent.mkdir(parents=True)
+    gait.write_text(
+        "start\tend\ts\tslurm_job_id\thost\tpid\n2026-12-23T20:00:00Z\t2026-12-23T20:06:00Z\t360\t\tvm\t3\n"
+    )
+    (logs / "benchmarks").mkdir()
+    since = datetime(2026, 12, 24, 0, 53, tzinfo=UTC)
+    times = module.job_times(logs / "benchmarks", since=since)
+    assert times["sample_demos"]["cube"] == module.Job(434.5, 1)
+    assert "cube/seed0" not in times.get("search_gait", {})
+    everything = module.job_times(logs / "benchmarks")
+    assert everything["sample_demos"]["cube"].attempts == 2
+    assert everything["search_gait"]["cube/seed0"].seconds == 360
