@@ -1,6 +1,6 @@
-# Default scale: a 2-core laptop. `.venv/bin/snakemake -j2 results/tables/cpd_M100.csv`
-# took 2 h 35 min with the previous PPO experts (docs/results.md); `.venv/bin/cpd plan -j2 results/tables/cpd_M100.csv`
-# prints what it will cost here. Every key is documented (with its default) in
+# Default scale: a 2-core laptop. `.venv/bin/cpd plan -j2 results/tables/cpd_M100.csv`
+# prints what `.venv/bin/snakemake -j2 results/tables/cpd_M100.csv` will cost here
+# (5.5 core-hours at 10 runs, at least 2.8 h with two cores; docs/results.md). Every key is documented (with its default) in
 # workflow/schemas/config.schema.yaml; `.venv/bin/cpd check-config` checks a config.
 #
 # Physics is the reference physics (substep 0.0004 s, the paper's is 0.0002 s, and PyBullet's
@@ -85,7 +85,9 @@ distill:
 strategies: [Naive, ReplayBR, ReplayRP, ReplayRPR, ReplayEX, Cumulative]
 memory_sizes: [10, 100, 1000]
 losses: [mse, nll, kl]
-runs: 3
+# The paper's 10 runs per cell (docs/results.md, "The paper's ten runs"): 3 left the
+# replay strategies and Cumulative untold apart at M = 100.
+runs: 10
 
 # Each expert seed keeps its 3 best checkpoints by training evaluation; selection
 # re-scores them on 10 episodes of its own and keeps the best in-hand score
