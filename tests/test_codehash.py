@@ -65,6 +65,23 @@ def test_rule_code_changes_with_any_reachable_module_only(tree) -> None:
     assert rule_code("train", workflow, package) != changed
 
 
+def test_an_import_that_only_checks_is_not_followed(tree) -> None:
+    package, workflow = tree
+    (package / "strategies.py").write_text("NAMES = ('Naive',)\n")
+    (package / "experts.py").write_text(
+        "def f():\n    from cpd import sim\n\n\n"
+        "def check(name):\n    from cpd.strategies import NAMES  # code hash: checks only\n"
+    )
+    before = rule_code("train", workflow, package)
+    (package / "strategies.py").write_text("NAMES = ('Naive', 'Cumulative')\n")
+    assert rule_code("train", workflow, package) == before
+    (package / "experts.py").write_text(
+        "def f():\n    from cpd import sim\n\n\n"
+        "def check(name):\n    from cpd.strategies import NAMES\n"
+    )
+    assert package / "strategies.py" in import_closure(workflow / "scripts" / "train.py", package)
+
+
 def test_rule_code_covers_the_rule_text_but_not_other_rules(tree) -> None:
     package, workflow = tree
     smk = workflow / "rules" / "a.smk"
@@ -98,6 +115,9 @@ def test_every_rule_hashes_its_own_code_and_reaches_config_py() -> None:
     assert not {"store/lineage.py", "data/job_minutes.csv", "results/data/paper_results.csv"} & (
         relative
     )
+    # The config checks strategy names against the registry; no expert depends on them.
+    assert not any(name.startswith("distill/") for name in relative), sorted(relative)
+    assert PACKAGE_ROOT / "distill" / "strategies.py" in code_files("distill_first", WORKFLOW)
     paper = code_files("paper_comparison", WORKFLOW)
     assert PACKAGE_ROOT / "results" / "data" / "paper_results.csv" in paper
 

@@ -19,13 +19,20 @@ from cpd.config import PhysicsConfig
 from cpd.demos.format import Demonstrations, write_demos
 from cpd.distill import make_student, save_student
 from cpd.distill.run import (
+    FirstExperience,
     RunSeeds,
     distill_config_for,
+    run_first_experience,
     run_stream,
     student_after_name,
 )
 from cpd.distill.scores import ScoreMatrix, read_scores, read_stream_scores, write_scores
-from cpd.distill.settings import REPLAY_STRATEGIES, relevant_distill_settings
+from cpd.distill.settings import (
+    FIRST_SHARED_STRATEGIES,
+    REPLAY_STRATEGIES,
+    relevant_distill_settings,
+)
+from cpd.distill.strategies import STRATEGIES, ReplayEX, Transitions
 from cpd.experts.scores import evaluate_expert, read_expert_score, write_expert_scores
 from cpd.seeds import expert_evaluation_seed
 from cpd.sim.evaluate import make_env
@@ -147,6 +154,132 @@ def test_same_inputs_give_identical_scores(
     progress = [r.getMessage() for r in caplog.records if "ETA" in r.getMessage()]
     assert len(progress) == len(OBJECTS) * (DISTILL.epochs + 1)
     assert any("sigma* = 1e-06, so values of order 1e12" in r.getMessage() for r in caplog.records)
+
+
+@pytest.fixture(scope="module")
+def first(demo_paths: list[Path], tmp_path_factory: pytest.TempPathFactory) -> FirstExperience:
+    out = tmp_path_factory.mktemp("first")
+    return run_first_experience(demo_paths, "kl", 0, DISTILL, EVAL, PHYSICS, out, code="c0de")
+
+
+def _strategy_run(strategy: str, demo_paths: list[Path], out: Path, run: int = 0, **kwargs):
+    memory_size = 1 if strategy in REPLAY_STRATEGIES else None
+    return run_stream(
+        demo_paths,
+        strategy,
+        memory_size,
+        "kl",
+        run,
+        DISTILL,
+        EVAL,
+        PHYSICS,
+        out,
+        code="c0de",
+        **kwargs,
+    )
+
+
+def _same_results(a, b) -> None:
+    """Two runs wrote the same results, bit for bit (timings and provenance aside)."""
+    for name in ("scores", "episodes", "train_log", "student"):
+        assert getattr(a.files, name).read_bytes() == getattr(b.files, name).read_bytes(), name
+    for x, y in zip(a.files.students_after, b.files.students_after, strict=True):
+        assert x.read_bytes() == y.read_bytes(), x.name
+    meta_a, meta_b = (json.loads(r.files.meta.read_text()) for r in (a, b))
+    for key in ("seeds", "training_transitions", "students_sha256"):
+        assert meta_a[key] == meta_b[key], key
+
+
+@pytest.mark.parametrize(
+    "strategy",
+    [
+        pytest.param(s, marks=() if s == "ReplayRP" else pytest.mark.slow)
+        for s in FIRST_SHARED_STRATEGIES
+    ],
+)
+def test_a_shared_first_experience_gives_the_same_run(
+    strategy: str,
+    first: FirstExperience,
+    replay_run,
+    demo_paths: list[Path],
+    tmp_path: Path,
+    caplog: pytest.LogCaptureFixture,
+) -> None:
+    caplog.set_level(logging.INFO, logger="cpd.distill")
+    alone = (
+        replay_run
+        if strategy == "ReplayRP"
+        else _strategy_run(strategy, demo_paths, tmp_path / "a")
+    )
+    shared = _strategy_run(strategy, demo_paths, tmp_path / "shared", first=first)
+    _same_results(alone, shared)
+    assert any("is the shared first experience" in r.getMessage() for r in caplog.records)
+    inputs = json.loads(shared.files.meta.read_text())["provenance"]["inputs"]
+    assert {Path(k).name for k in inputs} >= {"first.json", first.student.name}
+    epochs = json.loads(shared.files.timing.read_text())["epochs"]
+    assert {e["experience"] for e in epochs} == {1}, "the first experience was timed by its job"
+
+
+def test_first_experience_files_are_deterministic(
+    first: FirstExperience, demo_paths: list[Path], tmp_path: Path
+) -> None:
+    again = run_first_experience(demo_paths, "kl", 0, DISTILL, EVAL, PHYSICS, tmp_path, code="c0de")
+    assert again.record.read_bytes() == first.record.read_bytes()
+    assert again.student.read_bytes() == first.student.read_bytes()
+    assert first.trained_on == "cube" and first.objects == OBJECTS
+    assert len(first.scores) == len(OBJECTS) and len(first.train_log) == DISTILL.epochs
+
+
+def test_strategies_that_share_train_on_the_first_experience_alone(
+    demo_paths: list[Path],
+) -> None:
+    experience = synthetic_demos("cube", 0)
+    for name, cls in STRATEGIES.items():
+        strategy = cls.build(memory_episodes=1, episode_length=STEPS, seed=0, priority="return")
+        data = strategy.training_data(experience)
+        alone = (
+            data.memory is None
+            and data.penalty is None
+            and np.array_equal(data.current.obs, Transitions.from_demonstrations(experience).obs)
+        )
+        assert alone == cls.shares_first_experience or name == "Joint", name
+    assert "ReplayEX" not in FIRST_SHARED_STRATEGIES and "Joint" not in FIRST_SHARED_STRATEGIES
+
+
+def test_a_shared_first_experience_is_refused_where_it_does_not_hold(
+    first: FirstExperience,
+    demo_paths: list[Path],
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    with pytest.raises(ValueError, match="does not train on its first experience alone"):
+        _strategy_run("ReplayEX", demo_paths, tmp_path, first=first)
+    with pytest.raises(ValueError, match=r"other settings .*\(run differ\)"):
+        _strategy_run("Naive", demo_paths, tmp_path, run=1, first=first)
+    # A class that claims to share but trains on something else fails before training.
+    monkeypatch.setattr(ReplayEX, "shares_first_experience", True)
+    monkeypatch.setattr(
+        "cpd.distill.run.FIRST_SHARED_STRATEGIES", (*FIRST_SHARED_STRATEGIES, "ReplayEX")
+    )
+    with pytest.raises(RuntimeError, match="set shares_first_experience = False"):
+        _strategy_run("ReplayEX", demo_paths, tmp_path, first=first)
+
+
+def test_a_shared_student_that_is_not_the_recorded_one_is_refused(
+    first: FirstExperience, tmp_path: Path
+) -> None:
+    student = tmp_path / first.student.name
+    save_student(make_student(*_spaces(), seed=1), student)
+    with pytest.raises(ValueError, match="sha256 differs"):
+        FirstExperience.load(first.record, student)
+
+
+def _spaces():
+    env = make_env("cube", PHYSICS)
+    try:
+        return env.observation_space, env.action_space
+    finally:
+        env.close()
 
 
 def test_joint_trains_once_and_scores_every_object(demo_paths: list[Path], tmp_path: Path) -> None:

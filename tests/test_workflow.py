@@ -158,6 +158,7 @@ def test_smoke_reruns_only_what_changed(smoke_tree: Path) -> None:
     result = snakemake(smoke_tree, "-n", MANIFEST, "--configfile", "changed.yaml")
     counts = job_counts(result.stdout)
     assert counts["distill_replay"] == 4 and not UPSTREAM & set(counts), counts
+    assert counts["distill_first"] == 1, counts  # kl run 0, shared by 7 of the 8 strategies
 
     # More demo episodes rerun demos and distillation, but no expert.
     changed["demos"]["episodes"] += 1

@@ -81,8 +81,8 @@ def _describe(error: jsonschema.ValidationError) -> str:
 
 def _check_strategies(config: Mapping[str, Any], source: str) -> None:
     """Every configured strategy is in the registry, with the config's own strategy files."""
-    from cpd.distill.plugins import load_strategy_modules
-    from cpd.distill.strategies import STRATEGIES
+    from cpd.distill.plugins import load_strategy_modules  # code hash: checks only
+    from cpd.distill.strategies import STRATEGIES  # code hash: checks only
 
     try:
         load_strategy_modules(config["strategy_modules"])

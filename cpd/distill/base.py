@@ -109,6 +109,12 @@ class Strategy(ABC):
     """A bound of the paper's Table II (computed once for every M)."""
     in_paper: ClassVar[bool] = True
     """Named by the paper: its findings and its comparison take only these."""
+    shares_first_experience: ClassVar[bool] = False
+    """Trains on the first experience alone (no memory, no penalty), as Naive does, and
+    keeps nothing that depends on more than the student and its own seed: its runs start
+    from the one first experience computed per (loss, run) (rule distill_first), bit for
+    bit what it would have trained itself; ``run_stream`` checks the data it would have
+    trained on."""
     stores: ClassVar[str] = "nothing"
     """What it keeps for later experiences: "episodes" (demonstrations), "parameters" (of
     earlier students) or "nothing"; the privacy question of the paper's introduction."""

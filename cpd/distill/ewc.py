@@ -148,6 +148,7 @@ class OnlineEWC(Strategy):
 
     name = "OnlineEWC"
     in_paper = False
+    shares_first_experience = True  # nothing to keep before the first experience
     stores = "parameters"
 
     def __init__(self, seed: int = 0, strength: float = STRENGTH, decay: float = DECAY) -> None:

@@ -50,6 +50,7 @@ class LwF(Strategy):
 
     name = "LwF"
     in_paper = False
+    shares_first_experience = True  # nothing to keep before the first experience
     stores = "parameters"
 
     def __init__(self) -> None:

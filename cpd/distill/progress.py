@@ -22,8 +22,8 @@ class EpochRecord:
     epoch: int
     loss: float
     samples: int
-    samples_per_s: float
-    seconds: float
+    samples_per_s: float | None  # None: trained by the shared first experience's job,
+    seconds: float | None  # which timed it in its own log
 
 
 @dataclass

@@ -6,11 +6,17 @@ every object of the stream, future ones included, giving the score matrix ``S[i,
 (degrees; rows experiences, columns objects in stream order). Joint has one experience,
 all demonstrations concatenated, hence a 1 x n_objects matrix.
 
+The first experience is the same training and evaluation for every strategy that
+trains on it alone (``Strategy.shares_first_experience``): their seeds do not depend on the
+strategy. ``run_first_experience`` computes it once per (loss, run), and ``run_stream``
+given its files starts from it, writing bit for bit what it would have computed.
+
 Seeds: see ``cpd.seeds``; score files: ``cpd.distill.scores``.
 """
 
 from __future__ import annotations
 
+import json
 import logging
 import os
 import shutil
@@ -24,12 +30,15 @@ import numpy as np
 from stable_baselines3 import PPO
 
 from cpd.config import PAPER_DEMO_EPISODES, DistillConfig, EvalConfig, PhysicsConfig
+from cpd.demos.record import Demonstrations
 from cpd.distill import distill, get_loss, make_strategy, make_student
-from cpd.distill.base import Strategy
+from cpd.distill.base import Strategy, TrainingData, Transitions
 from cpd.distill.losses import DETERMINISTIC_EXPERT_STD
 from cpd.distill.progress import EpochRecord, EpochRecorder, Progress
 from cpd.distill.scores import ScoreMatrix, write_episode_scores, write_scores
 from cpd.distill.settings import (
+    FIRST_SHARED_STRATEGIES,
+    FIRST_STRATEGY,
     MEMORYLESS_STRATEGIES,
     PRIORITISED_STRATEGIES,
     relevant_distill_settings,
@@ -47,7 +56,12 @@ from cpd.seeds import (
 from cpd.sim import EPISODE_STEPS
 from cpd.sim.evaluate import evaluate_on_objects
 from cpd.store.models import save_model
-from cpd.store.provenance import atomic_path, make_provenance, sha256_file, write_json
+from cpd.store.provenance import (
+    atomic_path,
+    make_provenance,
+    sha256_file,
+    write_json,
+)
 from cpd.store.rows import write_rows
 
 logger = logging.getLogger(__name__)
@@ -62,6 +76,8 @@ TRAIN_LOG_FILE = "train_log.csv"
 META_FILE = "meta.json"
 TIMING_FILE = "timing.json"
 """Wall times and rates: apart from the other files, so equal inputs give equal bytes."""
+FIRST_FILE = "first.json"
+"""What the shared first experience produced, beside its student (run_first_experience)."""
 
 TRAIN_LOG_COLUMNS = ("experience", "trained_on", "epoch", "loss", "samples")
 TIMING_COLUMNS = ("experience", "epoch", "samples_per_s", "seconds")
@@ -185,6 +201,16 @@ class _Run:
 
 
 @dataclass(frozen=True)
+class _Step:
+    """What one experience produced: the student's scores after it and how it trained."""
+
+    scores: np.ndarray  # (objects,), degrees
+    episodes: np.ndarray  # (objects, evaluation episodes)
+    train_log: tuple[EpochRecord, ...]
+    data_size: dict[str, int]  # transitions trained on: current, memory
+
+
+@dataclass(frozen=True)
 class _Trained:
     """What the loop over experiences produced, before anything is written."""
 
@@ -192,6 +218,66 @@ class _Trained:
     episodes: np.ndarray  # (experiences, objects, evaluation episodes)
     train_log: tuple[EpochRecord, ...]
     data_sizes: tuple[dict[str, int], ...]
+
+
+@dataclass(frozen=True)
+class FirstExperience:
+    """The first experience of one (loss, run), computed once (``run_first_experience``)
+    for every strategy in ``FIRST_SHARED_STRATEGIES``: the student after it and its record.
+
+    ``settings`` are what it depends on (``first_settings``); a run refuses a record whose
+    settings differ from its own.
+    """
+
+    record: Path  # first.json
+    student: Path  # student_after_0_{object}.zip
+    settings: dict[str, Any]
+    trained_on: str
+    objects: tuple[str, ...]
+    scores: tuple[float, ...]
+    episodes: tuple[tuple[float, ...], ...]
+    train_log: tuple[EpochRecord, ...]  # timings None: the first job timed them
+    data_size: dict[str, int]
+
+    @classmethod
+    def load(
+        cls, record: str | os.PathLike[str], student: str | os.PathLike[str]
+    ) -> FirstExperience:
+        """The record at ``record`` with its student at ``student``, checked against it."""
+        record, student = Path(record), Path(student)
+        content = json.loads(record.read_text())
+        if sha256_file(student) != content["student_sha256"]:
+            raise ValueError(
+                f"{student} is not the student {record} recorded (sha256 differs): "
+                "rerun rule distill_first for this loss and run"
+            )
+        return cls(
+            record=record,
+            student=student,
+            settings=content["settings"],
+            trained_on=content["trained_on"],
+            objects=tuple(content["objects"]),
+            scores=tuple(content["scores"]),
+            episodes=tuple(tuple(row) for row in content["episodes"]),
+            train_log=tuple(
+                EpochRecord(**row, samples_per_s=None, seconds=None) for row in content["train_log"]
+            ),
+            data_size=dict(content["data_size"]),
+        )
+
+
+def first_settings(spec: RunSpec, objects: Sequence[str]) -> dict[str, Any]:
+    """What a run's first experience depends on: the same for every strategy that shares it
+    (the distill keys Naive reads; seeds derive from ``run`` alone), as JSON values."""
+    settings = {
+        "loss": spec.loss,
+        "run": spec.run,
+        "stream": list(objects),
+        "distill": relevant_distill_settings(FIRST_STRATEGY, asdict(spec.distill)),
+        "eval": asdict(spec.eval),
+        "physics": asdict(spec.physics),
+    }
+    return json.loads(json.dumps(settings))
 
 
 def run_stream(
@@ -206,6 +292,7 @@ def run_stream(
     out_dir: str | os.PathLike[str],
     *,
     code: str,
+    first: FirstExperience | None = None,
 ) -> RunResult:
     """Distil the demonstrations at ``demo_paths`` (stream order) into one blank student.
 
@@ -216,11 +303,20 @@ def run_stream(
     evaluated with deterministic actions for ``eval_cfg.episodes`` episodes on every object;
     at the end ``student.zip``, ``scores.csv``, ``train_log.csv`` and ``meta.json`` (with
     provenance; ``code`` is the caller's hash of the code run) are written, each atomically.
+    With ``first`` (a strategy of ``FIRST_SHARED_STRATEGIES`` only), the first experience
+    is taken from it instead of computed: the same files, bit for bit.
     """
     start = time.monotonic()
     spec = RunSpec(strategy, memory_size, loss, run, distill_cfg, eval_cfg, physics_cfg)
+    if first is not None and strategy not in FIRST_SHARED_STRATEGIES:
+        raise ValueError(
+            f"strategy {strategy} does not train on its first experience alone, so it cannot "
+            f"start from a shared one; strategies that can: {', '.join(FIRST_SHARED_STRATEGIES)}"
+        )
     prepared = _prepare(spec, demo_paths, out_dir)
-    trained = _train_and_evaluate(prepared)
+    if first is not None:
+        _check_first(prepared, first)
+    trained = _train_and_evaluate(prepared, first)
     matrix = ScoreMatrix(prepared.stream.names, prepared.stream.objects, trained.scores)
     _write(prepared, trained, matrix)
     wall_s = time.monotonic() - start
@@ -235,8 +331,9 @@ def run_stream(
         "eval": asdict(eval_cfg),
         "physics": asdict(physics_cfg),
     }
+    inputs = [*demo_paths, *(() if first is None else (first.record, first.student))]
     provenance = make_provenance(
-        "distill", config, code, seed=run, inputs=demo_paths, at=prepared.files.meta
+        "distill", config, code, seed=run, inputs=inputs, at=prepared.files.meta
     )
     _write_meta(prepared, trained, provenance.to_dict(), wall_s)
     out = prepared.files.scores.parent
@@ -244,10 +341,61 @@ def run_stream(
     return RunResult(matrix, prepared.seeds, prepared.files, trained.train_log, wall_s)
 
 
+def run_first_experience(
+    demo_paths: Sequence[str | os.PathLike[str]],
+    loss: str,
+    run: int,
+    distill_cfg: DistillConfig,
+    eval_cfg: EvalConfig,
+    physics_cfg: PhysicsConfig,
+    out_dir: str | os.PathLike[str],
+    *,
+    code: str,
+) -> FirstExperience:
+    """The first experience of the stream at ``demo_paths`` for ``loss`` and ``run``, as
+    every strategy of ``FIRST_SHARED_STRATEGIES`` would compute it: the student after it
+    (``student_after_0_{object}.zip``) and ``first.json`` (its scores on every object, its
+    training log, what it depends on, provenance) in ``out_dir``, each atomically. Equal
+    inputs give equal bytes; the epochs' timings go to the job's log only."""
+    start = time.monotonic()
+    spec = RunSpec(FIRST_STRATEGY, None, loss, run, distill_cfg, eval_cfg, physics_cfg)
+    prepared = _prepare(spec, demo_paths, out_dir, shared_first=True)
+    experience = prepared.stream.experiences[0]
+    step = _train_step(prepared, 0, experience, DeterministicActor(prepared.student))
+    _log_experience(prepared, 0, step)
+    settings = first_settings(spec, prepared.stream.objects)
+    student = prepared.files.students_after[0]
+    record = Path(out_dir) / FIRST_FILE
+    provenance = make_provenance(
+        "distill_first", settings, code, seed=run, inputs=demo_paths, at=record
+    )
+    write_json(
+        record,
+        {
+            "provenance": provenance.to_dict(),
+            "settings": settings,
+            "trained_on": experience.object_name,
+            "objects": list(prepared.stream.objects),
+            "scores": step.scores.tolist(),
+            "episodes": step.episodes.tolist(),
+            "train_log": [{k: getattr(r, k) for k in TRAIN_LOG_COLUMNS} for r in step.train_log],
+            "data_size": step.data_size,
+            "student_sha256": sha256_file(student),
+        },
+    )
+    logger.info("%s: done in %.0f s, wrote %s", prepared.label, time.monotonic() - start, record)
+    return FirstExperience.load(record, student)
+
+
 def _prepare(
-    spec: RunSpec, demo_paths: Sequence[str | os.PathLike[str]], out_dir: str | os.PathLike[str]
+    spec: RunSpec,
+    demo_paths: Sequence[str | os.PathLike[str]],
+    out_dir: str | os.PathLike[str],
+    *,
+    shared_first: bool = False,
 ) -> _Run:
-    """Check the settings and the stream, then the blank student and the strategy."""
+    """Check the settings and the stream, then the blank student and the strategy
+    (``shared_first``: for the first experience only, as ``run_first_experience`` runs it)."""
     strategy, memory_size, loss, run = spec.strategy, spec.memory_size, spec.loss, spec.run
     distill_cfg, eval_cfg, physics_cfg = spec.distill, spec.eval, spec.physics
     check_memory_size(strategy, memory_size)
@@ -275,7 +423,10 @@ def _prepare(
         priority=distill_cfg.priority,
     )
     student = make_student(stream.observation_space, stream.action_space, seeds.student)
-    label = f"{strategy}{'' if memory_size is None else f' M{memory_size}'} {loss} run {run}"
+    if shared_first:
+        label = f"first experience {loss} run {run}"
+    else:
+        label = f"{strategy}{'' if memory_size is None else f' M{memory_size}'} {loss} run {run}"
     if loss == "kl":
         logger.info(
             "%s: the loss is the paper's KL to N(a*, sigma*^2) with sigma* = %g, so values "
@@ -283,6 +434,7 @@ def _prepare(
             label,
             DETERMINISTIC_EXPERT_STD,
         )
+    n_experiences = 1 if shared_first else len(stream.experiences)
     return _Run(
         spec=spec,
         label=label,
@@ -292,54 +444,135 @@ def _prepare(
         files=RunFiles.in_dir(out_dir, stream.names),
         strategy=continual_strategy,
         student=student,
-        progress=Progress(label, len(stream.experiences), distill_cfg.epochs),
+        progress=Progress(label, n_experiences, distill_cfg.epochs),
     )
 
 
-def _train_and_evaluate(prepared: _Run) -> _Trained:
-    """Per experience: distil, let the strategy observe and commit, save the student, score
+def _check_first(prepared: _Run, first: FirstExperience) -> None:
+    """Refuse a shared first experience made with other settings or on another object."""
+    expected = first_settings(prepared.spec, prepared.stream.objects)
+    if first.settings != expected:
+        differ = sorted(k for k in expected if first.settings.get(k) != expected[k])
+        raise ValueError(
+            f"{first.record} was computed with other settings than {prepared.label} "
+            f"({', '.join(differ)} differ): rerun rule distill_first for this loss and run"
+        )
+    if first.trained_on != prepared.stream.names[0]:
+        raise ValueError(
+            f"{first.record} trained on {first.trained_on}, the stream starts with "
+            f"{prepared.stream.names[0]}"
+        )
+
+
+def _train_and_evaluate(prepared: _Run, first: FirstExperience | None = None) -> _Trained:
+    """Per experience: distil (or, for the first, take ``first``), save the student, score
     it on every object of the stream."""
+    actor = DeterministicActor(prepared.student)  # PPO.predict's actions, without its overhead
+    steps = []
+    for i, experience in enumerate(prepared.stream.experiences):
+        if i == 0 and first is not None:
+            step = _shared_step(prepared, experience, first)
+        else:
+            step = _train_step(prepared, i, experience, actor)
+        _log_experience(prepared, i, step)
+        steps.append(step)
+    return _Trained(
+        scores=np.stack([s.scores for s in steps]),
+        episodes=np.stack([s.episodes for s in steps]),
+        train_log=tuple(r for s in steps for r in s.train_log),
+        data_sizes=tuple(s.data_size for s in steps),
+    )
+
+
+def _train_step(
+    prepared: _Run, i: int, experience: Demonstrations, actor: DeterministicActor
+) -> _Step:
+    """Distil experience ``i``, let the strategy observe and commit, save and score."""
     loss, distill_cfg = prepared.spec.loss, prepared.spec.distill
-    eval_cfg, physics_cfg = prepared.spec.eval, prepared.spec.physics
-    stream, student, strategy = prepared.stream, prepared.student, prepared.strategy
-    actor = DeterministicActor(student)  # PPO.predict's actions, without its overhead
-    shape = (len(stream.experiences), len(stream.objects))
-    scores = np.zeros(shape, dtype=np.float64)
-    episodes = np.zeros((*shape, eval_cfg.episodes), dtype=np.float64)
-    train_log: list[EpochRecord] = []
-    data_sizes: list[dict[str, int]] = []
-    for i, experience in enumerate(stream.experiences):
-        data = strategy.training_data(experience)
-        data_sizes.append(
-            {
-                "current": data.current.n_transitions,
-                "memory": 0 if data.memory is None else data.memory.n_transitions,
-            }
+    student, strategy = prepared.student, prepared.strategy
+    data = strategy.training_data(experience)
+    records: list[EpochRecord] = []
+    distill(
+        student,
+        data,
+        loss,
+        epochs=distill_cfg.epochs,
+        batch_size=distill_cfg.batch_size,
+        optimizer=distill_cfg.optimizer,
+        lr=distill_cfg.lr,
+        seed=prepared.seeds.trainer[i],
+        on_epoch=EpochRecorder(i, experience.object_name, prepared.progress, records),
+    )
+    strategy.observe(student, loss)
+    strategy.update(experience)
+    save_model(student, prepared.files.students_after[i])
+    eval_cfg = prepared.spec.eval
+    row = evaluate_on_objects(
+        actor,
+        prepared.stream.objects,
+        prepared.spec.physics,
+        eval_cfg.episodes,
+        prepared.seeds.evaluation[i],
+    )
+    objects = prepared.stream.objects
+    return _Step(
+        scores=np.array([row[name].mean_score for name in objects], dtype=np.float64),
+        episodes=np.array([row[name].scores for name in objects], dtype=np.float64),
+        train_log=tuple(records),
+        data_size=_data_size(data),
+    )
+
+
+def _shared_step(prepared: _Run, experience: Demonstrations, first: FirstExperience) -> _Step:
+    """The first experience from ``first``: its student loaded into the run's, the strategy
+    shown what it would have trained on (checked to be the experience alone) and then the
+    student, as after training."""
+    student, strategy = prepared.student, prepared.strategy
+    data = strategy.training_data(experience)
+    _check_trains_alone(prepared.spec.strategy, data, experience)
+    student.set_parameters(str(first.student), exact_match=True, device="cpu")
+    student.policy.set_training_mode(False)  # as distill leaves it
+    strategy.observe(student, prepared.spec.loss)
+    strategy.update(experience)
+    with atomic_path(prepared.files.students_after[0]) as tmp:
+        shutil.copyfile(first.student, tmp)
+    logger.info("%s: experience 1 is the shared first experience %s", prepared.label, first.record)
+    return _Step(
+        scores=np.array(first.scores, dtype=np.float64),
+        episodes=np.array(first.episodes, dtype=np.float64),
+        train_log=first.train_log,
+        data_size=dict(first.data_size),
+    )
+
+
+def _check_trains_alone(strategy: str, data: TrainingData, experience: Demonstrations) -> None:
+    """A strategy that shares the first experience must train on exactly that experience."""
+    alone = Transitions.from_demonstrations(experience)
+    fields = ("obs", "actions", "action_mean", "action_log_std")
+    if (
+        data.memory is not None
+        or data.penalty is not None
+        or not all(np.array_equal(getattr(data.current, f), getattr(alone, f)) for f in fields)
+    ):
+        raise RuntimeError(
+            f"{strategy} declares shares_first_experience, but its first training data is not "
+            "the first experience alone: set shares_first_experience = False on its class"
         )
-        distill(
-            student,
-            data,
-            loss,
-            epochs=distill_cfg.epochs,
-            batch_size=distill_cfg.batch_size,
-            optimizer=distill_cfg.optimizer,
-            lr=distill_cfg.lr,
-            seed=prepared.seeds.trainer[i],
-            on_epoch=EpochRecorder(i, experience.object_name, prepared.progress, train_log),
-        )
-        strategy.observe(student, loss)
-        strategy.update(experience)
-        save_model(student, prepared.files.students_after[i])
-        row = evaluate_on_objects(
-            actor, stream.objects, physics_cfg, eval_cfg.episodes, prepared.seeds.evaluation[i]
-        )
-        scores[i] = [row[name].mean_score for name in stream.objects]
-        episodes[i] = [row[name].scores for name in stream.objects]
-        summary = ", ".join(
-            f"{name} {score:.1f}" for name, score in zip(stream.objects, scores[i], strict=True)
-        )
-        prepared.progress.experience(i, summary)
-    return _Trained(scores, episodes, tuple(train_log), tuple(data_sizes))
+
+
+def _data_size(data: TrainingData) -> dict[str, int]:
+    return {
+        "current": data.current.n_transitions,
+        "memory": 0 if data.memory is None else data.memory.n_transitions,
+    }
+
+
+def _log_experience(prepared: _Run, i: int, step: _Step) -> None:
+    objects = prepared.stream.objects
+    summary = ", ".join(
+        f"{name} {score:.1f}" for name, score in zip(objects, step.scores, strict=True)
+    )
+    prepared.progress.experience(i, summary)
 
 
 def _write(prepared: _Run, trained: _Trained, matrix: ScoreMatrix) -> None:
@@ -358,7 +591,8 @@ def _write(prepared: _Run, trained: _Trained, matrix: ScoreMatrix) -> None:
 def _write_meta(
     prepared: _Run, trained: _Trained, provenance: dict[str, Any], wall_s: float
 ) -> None:
-    """``meta.json`` (what made the run; equal inputs, equal bytes) and ``timing.json``."""
+    """``meta.json`` (what made the run; equal inputs, equal bytes) and ``timing.json``
+    (the epochs this job trained; a shared first experience was timed by its own job)."""
     files = prepared.files
     write_json(
         files.meta,
@@ -371,5 +605,9 @@ def _write_meta(
             "students_sha256": {p.name: sha256_file(p) for p in files.students_after},
         },
     )
-    epochs = [{k: getattr(r, k) for k in TIMING_COLUMNS} for r in trained.train_log]
+    epochs = [
+        {k: getattr(r, k) for k in TIMING_COLUMNS}
+        for r in trained.train_log
+        if r.seconds is not None
+    ]
     write_json(files.timing, {"wall_s": wall_s, "epochs": epochs})

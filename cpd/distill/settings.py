@@ -27,6 +27,13 @@ STREAM_WITHOUT_M = tuple(n for n in MEMORYLESS_STRATEGIES if n != "Joint")
 computed once for every M (rule distill_baseline): the bounds, and those that keep
 parameters or nothing instead of episodes (LwF)."""
 
+FIRST_SHARED_STRATEGIES = tuple(n for n, c in STRATEGIES.items() if c.shares_first_experience)
+"""Strategies whose runs start from the first experience computed once per (loss, run)
+(rule distill_first): it is the same training and evaluation for each of them."""
+
+FIRST_STRATEGY = "Naive"
+"""What the shared first experience is computed as: every sharing strategy trains alike."""
+
 PAPER_REPLAY = tuple(n for n in REPLAY_STRATEGIES if STRATEGIES[n].in_paper)
 """The replay strategies the paper's findings speak of."""
 

@@ -119,6 +119,7 @@ class Naive(Strategy):
 
     name = "Naive"
     baseline = True
+    shares_first_experience = True
 
     def _prepare(self, experience: Demonstrations) -> TrainingData:
         return TrainingData(Transitions.from_demonstrations(experience))
@@ -132,6 +133,7 @@ class Cumulative(Strategy):
 
     name = "Cumulative"
     baseline = True
+    shares_first_experience = True
     stores = "episodes"
 
     def __init__(self) -> None:
@@ -177,6 +179,7 @@ class _BalancedReplay(Strategy):
     """Experience-balanced memory of M*T transitions; trains on current + memory replay."""
 
     keeps_memory = True
+    shares_first_experience = True  # the memory is empty until the first commit
     stores = "episodes"
 
     @classmethod
@@ -255,6 +258,7 @@ class ReplayEX(ReplayBR):
     each, then train on that buffer only (Algorithm 1 of the paper)."""
 
     name = "ReplayEX"
+    shares_first_experience = False  # trains on a subsample of even the first
 
     def _training_data(self, experience: Demonstrations) -> TrainingData:
         return TrainingData(Transitions.concatenate([g.transitions for g in self._next_groups]))

@@ -42,6 +42,11 @@ RESULT_PACKAGES = (
 
 _ENTRY_POINT = re.compile(rf"^({PACKAGE}(?:\.\w+)+):\w+$")
 
+NOT_A_RESULT = "# code hash: checks only"
+"""Marks an import that can only refuse bad input, never change an output (the config's
+check that its strategy names are registered): the closure does not follow it, so editing
+a strategy reruns no expert. Every other import, lazy ones included, is followed."""
+
 
 def _module_file(module: str, root: Path) -> Path | None:
     """The file of ``cpd.a.b`` (``a/b.py`` or ``a/b/__init__.py``), None if not a module."""
@@ -67,7 +72,9 @@ def _imported_modules(path: Path, root: Path) -> frozenset[str]:
 
 @lru_cache(maxsize=1024)
 def _parsed_imports(path: Path, root: Path, _mtime_ns: int, _size: int) -> frozenset[str]:
-    tree = ast.parse(path.read_bytes(), filename=str(path))
+    source = path.read_bytes()
+    tree = ast.parse(source, filename=str(path))
+    lines = source.decode().splitlines()
     package = (
         ".".join((PACKAGE, *path.parent.relative_to(root).parts))
         if path.is_relative_to(root)
@@ -75,6 +82,10 @@ def _parsed_imports(path: Path, root: Path, _mtime_ns: int, _size: int) -> froze
     )
     found: set[str] = set()
     for node in ast.walk(tree):
+        if isinstance(node, ast.Import | ast.ImportFrom) and any(
+            NOT_A_RESULT in line for line in lines[node.lineno - 1 : node.end_lineno]
+        ):
+            continue
         if isinstance(node, ast.Import):
             found.update(alias.name for alias in node.names)
         elif isinstance(node, ast.ImportFrom):

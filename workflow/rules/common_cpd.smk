@@ -5,6 +5,8 @@ from cpd.dag import made_from_rules
 from cpd.distill.plugins import strategy_file_hash
 from cpd.distill.settings import (
     BASELINE_STRATEGIES,
+    FIRST_SHARED_STRATEGIES,
+    FIRST_STRATEGY,
     STREAM_WITHOUT_M,
     REPLAY_STRATEGIES,
     relevant_distill_settings,
@@ -39,6 +41,22 @@ def students_after(run_dir, experiences):
 
 
 CPD_RUN = {kind: cpd_run_files(run_dir) for kind, run_dir in CPD_RUN_DIR.items()}
+
+# The first experience, the same for every strategy that trains on it alone
+# (FIRST_SHARED_STRATEGIES: every M, Naive, Cumulative), computed once per loss and run
+# (rule distill_first; cpd.distill.run.run_first_experience).
+FIRST_DIR = result("cpd/first/{loss}/run{run}")
+FIRST = {
+    "first_record": f"{FIRST_DIR}/first.json",
+    "first_student": students_after(FIRST_DIR, CONFIG.objects[:1])[0],
+}
+
+
+def shared_first(wildcards):
+    """The shared first experience a run starts from, for the strategies that share it."""
+    if wildcards.strategy not in FIRST_SHARED_STRATEGIES:
+        return {}
+    return {name: path.format(**wildcards) for name, path in FIRST.items()}
 
 
 def student_policy(strategy, memory_size):
@@ -288,10 +306,13 @@ def distill_rule(setting):
 def run_minutes():
     """Core-minutes of one run of each compared setting, from the shipped figures of this
     scale (cpd/data/job_minutes.csv), so the findings' price of more runs is the same on
-    every machine; settings of a scale without figures are left out."""
+    every machine; settings of a scale without figures are left out. A setting that shares
+    its first experience is charged that job too (an upper bound where two share one)."""
     shipped = shipped_minutes(SCALE)
+    first = shipped["distill_first"][0] if "distill_first" in shipped else 0.0
     return {
         name: shipped[distill_rule(name)][0]
+        + (first if name.split("_M")[0] in FIRST_SHARED_STRATEGIES else 0.0)
         for name in episode_settings()
         if distill_rule(name) in shipped
     }

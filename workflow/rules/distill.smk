@@ -1,11 +1,38 @@
 # Stage 3: continual distillation of the experts into one student, one job per
-# (strategy, M, loss, run).
-# Paths, path helpers and input functions live in common.smk.
+# (strategy, M, loss, run), after the first experience they share (one job per loss
+# and run). Paths, path helpers and input functions live in common.smk and
+# common_cpd.smk.
+
+
+rule distill_first:
+    input:
+        configured,
+        demos=expand(DEMOS, object=CONFIG.objects),
+    output:
+        **FIRST,
+    params:
+        stream=list(CONFIG.objects),
+        distill=relevant_distill_settings(FIRST_STRATEGY, SECTION["distill"]),
+        eval=SECTION["eval"],
+        physics=SECTION["physics"],
+        code=code_of("distill_first"),
+    log:
+        log_path("distill", "first/{loss}/run{run}"),
+    benchmark:
+        benchmark_path("distill", "first/{loss}/run{run}")
+    threads: 1
+    resources:
+        mem_mb=2000,
+    conda:
+        "../envs/cpd.yaml"
+    script:
+        "../scripts/distill_first.py"
 
 
 rule distill_replay:
     input:
         configured,
+        unpack(shared_first),
         demos=expand(DEMOS, object=CONFIG.objects),
     output:
         **CPD_RUN["replay"],
@@ -37,6 +64,7 @@ rule distill_replay:
 rule distill_baseline:
     input:
         configured,
+        unpack(shared_first),
         demos=expand(DEMOS, object=CONFIG.objects),
     output:
         **CPD_RUN["baseline"],

@@ -13,12 +13,18 @@ def compute() -> None:
     import torch
 
     from cpd.config import EvalConfig, PhysicsConfig
-    from cpd.distill.run import distill_config_for, run_stream
+    from cpd.distill.run import FirstExperience, distill_config_for, run_stream
 
     torch.set_num_threads(1)
     params = snakemake.params
     memory_size = None if params.memory_size is None else int(params.memory_size)
     loss = snakemake.wildcards.loss
+    inputs = snakemake.input
+    first = (
+        FirstExperience.load(inputs.first_record, inputs.first_student)
+        if hasattr(inputs, "first_record")  # only for the strategies that share it
+        else None
+    )
     run_stream(
         snakemake.input.demos,
         params.strategy,
@@ -30,6 +36,7 @@ def compute() -> None:
         PhysicsConfig.from_dict(params.physics),
         Path(snakemake.output.scores).parent,
         code=params.code,
+        first=first,
     )
 
 

@@ -75,6 +75,11 @@ set-resources:
   # 5 x 1000 demonstration episodes (500k transitions, ~0.5 GB of observations):
   # Cumulative and Joint hold all of them; evaluation after every experience.
   # 2x the default's data: under 15 min per run. No checkpoints, so a wide margin.
+  # The first experience shared by a run's strategies: one experience's training and
+  # evaluation, a fifth of a run.
+  distill_first:
+    runtime: 60
+    mem_mb: 4000
   distill_replay:
     runtime: 240
     mem_mb: 8000
