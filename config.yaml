@@ -1,6 +1,6 @@
 # Default scale: a 2-core laptop. `.venv/bin/cpd plan -j2 results/tables/cpd_M100.csv`
 # prints what `.venv/bin/snakemake -j2 results/tables/cpd_M100.csv` will cost here
-# (5.5 core-hours at 10 runs, at least 2.8 h with two cores; docs/results.md). Every key is documented (with its default) in
+# (5.2 core-hours at 10 runs, at least 2.6 h with two cores; docs/results.md). Every key is documented (with its default) in
 # workflow/schemas/config.schema.yaml; `.venv/bin/cpd check-config` checks a config.
 #
 # Physics is the reference physics (substep 0.0004 s, the paper's is 0.0002 s, and PyBullet's

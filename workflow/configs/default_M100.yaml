@@ -1,6 +1,6 @@
 # The default scale at one memory size (M = 100) and one loss (kl): the paper's
 # findings that the runs of results/tables/cpd_M100.csv can check, plus Joint,
-# at 99 jobs instead of the full default's 300; findings that need
+# at 109 jobs instead of the full default's 310; findings that need
 # M = 10, M = 1000 or other losses say "not measured". Its own results tree:
 # provenance records inputs relative to the file that records them, so the cache
 # restores every job a default run stored.
