@@ -249,7 +249,9 @@ def cpd_run_outputs():
     replay_files = [*CPD_RUN["replay"].values(), *students_after(CPD_RUN_DIR["replay"], CONFIG.objects)]
     baseline_files = [*CPD_RUN["baseline"].values(), *students_after(CPD_RUN_DIR["baseline"], CONFIG.objects)]
     joint_files = [*CPD_RUN["joint"].values(), *students_after(CPD_RUN_DIR["joint"], ["joint"])]
+    shares_first = any(s in FIRST_SHARED_STRATEGIES for s in [*replay, *without_m])
     return [
+        *(expand(list(FIRST.values()), loss=loss, run=runs) if shares_first else []),
         *expand(replay_files, strategy=replay, M=CONFIG.memory_sizes, loss=loss, run=runs),
         *expand(baseline_files, strategy=without_m, loss=loss, run=runs),
         *expand(joint_files, loss=CONFIG.losses, run=runs),

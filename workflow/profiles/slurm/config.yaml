@@ -76,9 +76,10 @@ set-resources:
   # Cumulative and Joint hold all of them; evaluation after every experience.
   # 2x the default's data: under 15 min per run. No checkpoints, so a wide margin.
   # The first experience shared by a run's strategies: one experience's training and
-  # evaluation, a fifth of a run.
+  # evaluation, about a fifth of a run (under 3 min at 2x the default's data), so 30
+  # min fits a short partition with a wide margin.
   distill_first:
-    runtime: 60
+    runtime: 30
     mem_mb: 4000
   distill_replay:
     runtime: 240
