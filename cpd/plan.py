@@ -78,13 +78,26 @@ def benchmark_minutes(path: Path) -> float | None:
     return float(rows[-1]["s"]) / 60 if rows and rows[-1].get("s") else None
 
 
+BASED_ON = {"workstation": "default"}
+"""Scales that are another one with longer experts (workflow/configs/workstation.yaml): a rule
+without a figure of its own costs what it costs there."""
+
+
 def shipped_minutes(scale: str, path: Path = SHIPPED) -> dict[str, tuple[float, str]]:
-    """Per rule, (minutes per job, where it was measured) for ``scale`` from the shipped table."""
+    """Per rule, (minutes per job, where it was measured) for ``scale`` from the shipped table,
+    with the figures of the scale it is based on (``BASED_ON``) where it has none."""
     with open(path, newline="") as handle:
         rows = [r for r in csv.DictReader(line for line in handle if not line.startswith("#"))]
-    return {
-        r["rule"]: (float(r["minutes_per_job"]), r["source"]) for r in rows if r["scale"] == scale
+    base = BASED_ON.get(scale)
+    figures = {
+        r["rule"]: (float(r["minutes_per_job"]), f"as at {base} scale: {r['source']}")
+        for r in rows
+        if base is not None and r["scale"] == base
     }
+    figures.update(
+        (r["rule"], (float(r["minutes_per_job"]), r["source"])) for r in rows if r["scale"] == scale
+    )
+    return figures
 
 
 def estimate(

@@ -65,8 +65,16 @@ def test_render_bounds_the_wall_time_by_cores_and_longest_job(tmp_path: Path) ->
 
 
 def test_every_shipped_scale_prices_its_experts() -> None:
-    for scale in ("smoke", "default", "paper"):
+    for scale in ("smoke", "default", "paper", "workstation"):
         assert shipped_minutes(scale)["train_expert"][0] > 0
+
+
+def test_the_workstation_scale_prices_the_rest_as_the_default_does() -> None:
+    workstation, default = shipped_minutes("workstation"), shipped_minutes("default")
+    assert workstation["train_expert"][0] > default["train_expert"][0]
+    minutes, source = workstation["distill_replay"]
+    assert minutes == default["distill_replay"][0] and source.startswith("as at default scale: ")
+    assert set(workstation) == set(default)
 
 
 def test_cpd_plan_dry_runs_the_smoke_target(workflow_copy: Path) -> None:

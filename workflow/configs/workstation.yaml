@@ -10,6 +10,10 @@
 #     grid (128 degrees at 1-2 x 10^6 residual steps; benchmarks/teachers/README.md).
 # Each long expert evaluates every 50k steps on 5 episodes and resumes from its
 # checkpoints. Measured cost per expert on a 2-core machine: benchmarks/teachers.
+# `cpd plan -j2 results-workstation/tables/cpd_M100.csv --configfile ...` prices it
+# at 95 jobs, 10.1 core-hours (the two long experts 5.2 of them; the rest at the
+# default's figures, cpd/data/job_minutes.csv); the three default experts and the
+# cross's gait restore from a default run's cache.
 #   .venv/bin/snakemake -j2 results-workstation/tables/cpd_M100.csv --configfile workflow/configs/workstation.yaml
 results_dir: results-workstation
 logs_dir: logs/workstation
