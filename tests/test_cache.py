@@ -159,6 +159,7 @@ def test_an_unreadable_input_is_named_with_the_fix(
 # ---- Drills on the real workflow (smoke config, a cache in a temporary directory) ----
 
 EXPERT_SCORES = f"{SMOKE_RESULTS}/experts/cube/scores.csv"
+GAIT = f"{SMOKE_RESULTS}/experts/cube/seed0/gait.json"
 
 
 def _restored(directory: Path) -> int:
@@ -318,24 +319,43 @@ def _package_copy(tmp_path: Path) -> Path:
 
 @pytest.mark.slow
 def test_a_changed_module_that_no_list_names_misses(cached, tmp_path: Path) -> None:
+    """An edit to a module that only the expert evaluation imports (no list names it)
+    misses that job's entry and no other: the gaits, experts and selection restore."""
     reference, cache = cached
     site = _package_copy(tmp_path)
-    sections = site / "cpd" / "config" / "sections.py"
-    text = sections.read_text()
-    changed = text.replace("REFERENCE_TIME_STEP = 0.0004", "REFERENCE_TIME_STEP = 0.0005")
+    scores = site / "cpd" / "experts" / "scores.py"
+    text = scores.read_text()
+    changed = text.replace(
+        '"score": format_score(stats.scores[k]),', '"score": format_score(stats.scores[k] + 1),'
+    )
     assert changed != text
-    sections.write_text(changed)
+    scores.write_text(changed)
     env = {"PYTHONPATH": str(site)}
     directory = fresh(tmp_path)
     build(directory, EXPERT_SCORES, cache, env=env)
-    assert _restored(directory) == 0
-    uncached = fresh(tmp_path, "uncached")
-    build(uncached, EXPERT_SCORES, "off", env=env)
-    assert same_file(directory, uncached, EXPERT_SCORES)
-    assert not same_file(directory, reference, EXPERT_SCORES)  # the reference physics moved
-    # A finished tree reruns it too: the rule's code hash is a param.
+    assert _restored(directory) == 5  # two gaits, two experts, the selection
+    evaluation = (directory / "logs/smoke/evaluate_expert/cube.log").read_text()
+    assert "restored" not in evaluation and "as cache entry" in evaluation
+    assert not same_file(directory, reference, EXPERT_SCORES)  # the edit moved the scores
+    # Computed without the cache from the same upstream files, the same bytes.
+    made = (directory / EXPERT_SCORES).read_bytes()
+    again = snakemake(
+        directory,
+        "-j1",
+        EXPERT_SCORES,
+        "--forcerun",
+        "evaluate_expert",
+        "--configfile",
+        SMOKE,
+        env=env,
+        timeout=600,
+    )
+    assert again.returncode == 0, again.stdout[-4000:]
+    assert (directory / EXPERT_SCORES).read_bytes() == made
+    # A finished tree reruns it too, and only it: the rule's code hash is a param.
     dry = snakemake(reference, "-n", EXPERT_SCORES, "--configfile", SMOKE, env=env)
     assert "evaluate_expert" in dry.stdout and "Nothing to be done" not in dry.stdout
+    assert "train_expert" not in dry.stdout and "search_gait" not in dry.stdout
 
 
 @pytest.mark.slow
@@ -347,9 +367,11 @@ def test_a_changed_package_version_misses(cached, tmp_path: Path) -> None:
         "Metadata-Version: 2.1\nName: h5py\nVersion: 0.0.0\n"
     )
     directory = fresh(tmp_path)
-    build(directory, EXPERT_SCORES, cache, env={"PYTHONPATH": str(site)})
+    build(directory, GAIT, cache, env={"PYTHONPATH": str(site)})
     assert _restored(directory) == 0
-    assert same_file(directory, reference, EXPERT_SCORES)
+    gait, before = (json.loads((d / GAIT).read_text()) for d in (directory, reference))
+    assert gait["gait"] == before["gait"]  # computed again, to the same gait
+    assert gait["provenance"]["versions"]["h5py"] == "0.0.0"
 
 
 @pytest.mark.slow

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import re
+import shutil
 from pathlib import Path
 
 import pytest
@@ -63,6 +64,15 @@ def test_rule_code_changes_with_any_reachable_module_only(tree) -> None:
     assert rule_code("train", workflow, package) == changed
     (package / "data" / "table.csv").write_text("a\n2\n")
     assert rule_code("train", workflow, package) != changed
+
+
+def test_rule_code_is_the_same_wherever_the_workflow_lies(tree) -> None:
+    """A copy of the workflow whose path sorts before the package's, or after it, hashes the
+    same (the test suite's trees lie in /tmp, the package in the checkout)."""
+    package, workflow = tree
+    for name in ("a-copy", "z-copy"):
+        copy = shutil.copytree(workflow, package.parent / name / "workflow")
+        assert rule_code("train", copy, package) == rule_code("train", workflow, package), name
 
 
 def test_an_import_that_only_checks_is_not_followed(tree) -> None:

@@ -181,16 +181,19 @@ def code_files(rule: str, workflow_dir: Path, root: Path = PACKAGE_ROOT) -> list
 def rule_code(rule: str, workflow_dir: Path, root: Path = PACKAGE_ROOT) -> str:
     """Hex sha256 of what a rule executes: its text, its script and its import closure.
 
-    Paths enter relative to the package (or as the script's name), so two
-    checkouts of the same commit agree.
+    Files enter by their names relative to the package (the script as
+    ``script/NAME``), in the order of those names, so two checkouts of the same
+    commit agree wherever they and the workflow's copy lie.
     """
     rules_dir = Path(workflow_dir) / "rules"
     text = rule_text(rules_dir, rule)
-    parts = [("rule", text.encode())]
-    for path in code_files(rule, workflow_dir, root):
-        name = path.relative_to(root).as_posix() if path.is_relative_to(root) else path.name
-        parts.append((name, path.read_bytes()))
-    return _digest(parts)
+    files = {
+        path.relative_to(root).as_posix()
+        if path.is_relative_to(root)
+        else f"script/{path.name}": path.read_bytes()
+        for path in code_files(rule, workflow_dir, root)
+    }
+    return _digest([("rule", text.encode()), *sorted(files.items())])
 
 
 def _version(name: str) -> str:
