@@ -150,7 +150,7 @@ PAPER_UPDATE_MIN = 40.5  # cpd/data/job_minutes.csv: 1620 min for 40 updates
 def test_an_update_is_the_measured_expert_job_over_its_updates() -> None:
     paper = {"ppo": {**read_yaml(REPO / "config.yaml")["ppo"], **read_yaml(REPO / PAPER)["ppo"]}}
     assert update_minutes(paper, "paper") == pytest.approx(PAPER_UPDATE_MIN)
-    assert update_minutes(paper, "workstation") is None  # no measured expert job
+    assert update_minutes(paper, "unmeasured") is None  # a scale with no expert job measured
 
 
 def test_the_refusal_proposes_no_slice_shorter_than_an_update() -> None:
