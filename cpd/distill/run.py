@@ -449,18 +449,14 @@ def _prepare(
 
 
 def _check_first(prepared: _Run, first: FirstExperience) -> None:
-    """Refuse a shared first experience made with other settings or on another object."""
+    """Refuse a shared first experience made with other settings (the stream's objects
+    among them, so another first object too)."""
     expected = first_settings(prepared.spec, prepared.stream.objects)
     if first.settings != expected:
         differ = sorted(k for k in expected if first.settings.get(k) != expected[k])
         raise ValueError(
             f"{first.record} was computed with other settings than {prepared.label} "
             f"({', '.join(differ)} differ): rerun rule distill_first for this loss and run"
-        )
-    if first.trained_on != prepared.stream.names[0]:
-        raise ValueError(
-            f"{first.record} trained on {first.trained_on}, the stream starts with "
-            f"{prepared.stream.names[0]}"
         )
 
 
